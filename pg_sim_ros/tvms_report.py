@@ -9,7 +9,7 @@ import numpy as np
 
 from .stiffness import MeshName, MeshStiffnessTables
 
-__all__ = ["write_tables_csv", "plot_fault_zoom", "plot_contact_models"]
+__all__ = ["write_tables_csv", "fault_view", "plot_fault_zoom", "plot_contact_models"]
 
 _MESH_LABEL = {"sun": "sun–planet", "ring": "ring–planet"}
 
@@ -28,8 +28,9 @@ def write_tables_csv(tables: MeshStiffnessTables, path: Path) -> Path:
     return path
 
 
-def _fault_view(tables: MeshStiffnessTables, mesh: MeshName, periods: float) -> np.ndarray:
-    """Indices of the samples within ``periods`` mesh periods either side of the fault (or of theta = 0)."""
+def fault_view(tables: MeshStiffnessTables, mesh: MeshName, periods: float) -> tuple[np.ndarray, np.ndarray]:
+    """Table indices within ``periods`` mesh periods either side of the fault on ``mesh`` (or of theta = 0),
+    and their planet rotation (deg), continuous across the wrap of the revolution."""
     samples = tables.theta.size
     _, lowered = tables.fault_window(mesh)
     centre = 0
@@ -39,12 +40,8 @@ def _fault_view(tables: MeshStiffnessTables, mesh: MeshName, periods: float) -> 
         rolled = np.nonzero(np.roll(lowered, shift))[0]
         centre = (int(rolled.mean()) - shift) % samples
     half = int(round(periods * tables.points_per_mesh))
-    return (centre + np.arange(-half, half + 1)) % samples
-
-
-def _angles(tables: MeshStiffnessTables, index: np.ndarray) -> np.ndarray:
-    step = 360.0 / tables.theta.size
-    return (index[0] + np.arange(index.size)) * step
+    index = (centre + np.arange(-half, half + 1)) % samples
+    return index, (index[0] + np.arange(index.size)) * (360.0 / samples)
 
 
 def plot_fault_zoom(tables: MeshStiffnessTables, path: Path, *, periods: float = 3.0) -> Path:
@@ -66,8 +63,7 @@ def plot_fault_zoom(tables: MeshStiffnessTables, path: Path, *, periods: float =
         ax.set(title=f"{_MESH_LABEL[mesh]} mesh, one planet revolution", xlabel="planet rotation relative to "
                "carrier (deg)", ylabel="mesh stiffness (MN/m)", xlim=(0, 360))
         ax.legend(loc="lower right", fontsize=8)
-        index = _fault_view(tables, mesh, periods)
-        angle = _angles(tables, index)
+        index, angle = fault_view(tables, mesh, periods)
         ax = axes[row, 1]
         ax.plot(angle, healthy[index] / 1e6, color="0.6", lw=1.5, label="healthy")
         ax.plot(angle, actual[index] / 1e6, color="C3", lw=1.2, label="pitted" if
@@ -95,8 +91,7 @@ def plot_contact_models(curves: dict[str, MeshStiffnessTables], path: Path, *, p
     planet = first.pit_planet if first.pit_planet is not None else 0
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.2), constrained_layout=True)
     for ax, mesh in zip(axes, ("sun", "ring")):
-        index = _fault_view(first, mesh, periods)
-        angle = _angles(first, index)
+        index, angle = fault_view(first, mesh, periods)
         for label, tables in curves.items():
             ax.plot(angle, tables.table(mesh)[planet][index] / 1e6, lw=1.2, label=label)
         ax.set(title=f"{_MESH_LABEL[mesh]} mesh, planet {planet + 1}", xlabel="planet rotation relative to "
