@@ -133,3 +133,20 @@ def test_bad_durations_are_rejected(tmp_path, capsys):
     assert main(["paper", "--out", str(tmp_path / "p"), "--settle", "-0.5"]) == 2
     assert "--settle = -0.5 s must be >= 0" in capsys.readouterr().err
     assert not (tmp_path / "p").exists()
+
+
+def test_fractal_contact_ignores_the_width_unless_capped():
+    """The report's explanation of the roughness rows: the Majumdar-Bhushan stiffness is scale-free, so a pit
+    (less width) changes it only where the real area is capped at the nominal Hertz area (smooth set A)."""
+    from pg_sim_ros.contact import FractalSurface, composite_modulus, fractal_contact_stiffness
+
+    modulus = composite_modulus(206e9, 0.3, 206e9, 0.3)
+
+    def stiffness(d: float, g: float, width: float) -> float:
+        return float(fractal_contact_stiffness(394.0, 0.008, width, FractalSurface(d, g, 2.8), yield_strength=835e6,
+                                               composite_modulus=modulus)[()])
+
+    rough = (1.3797, 2.5723e-10)   # set D: real area well below the nominal one
+    assert stiffness(*rough, 0.017) == pytest.approx(stiffness(*rough, 0.020), rel=1e-12)
+    smooth = (1.56, 1e-11)         # set A: capped, so the width matters
+    assert stiffness(*smooth, 0.017) < 0.99 * stiffness(*smooth, 0.020)

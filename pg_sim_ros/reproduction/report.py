@@ -72,12 +72,15 @@ def _magnitude(ours: float, paper: float, *, tolerance: float = 0.5) -> str:
 
 
 _SEE_PIT = "see *The pit and the fractal contact* above"
-_PIT_CONTACT_WHY = ("PHYSICS.md writes the Majumdar-Bhushan contact in its dimensional form, whose stiffness does not "
-                    "depend on the contact width: in the fractal model a pit removes width from the structural "
-                    "(bending, shear, foundation) springs only, so its stiffness drop is small (about 1 % at "
-                    "r = 15 %) and shrinks on rough sets, whose softer contact dilutes it; with Hertz contact "
-                    "(proportional to the width) the pit also weakens the contact. The paper's (unstated) form "
-                    "evidently lets the pit reduce the fractal contact stiffness too.")
+_PIT_CONTACT_WHY = ("The Majumdar-Bhushan contact of PHYSICS.md 1.4 is scale-free: written with a* = a / A_a and "
+                    "G* = G / sqrt(A_a) it gives the same K_n, so its stiffness does not depend on the contact width "
+                    "(except where the real area is capped at the nominal one, as for the smooth set A). In the "
+                    "fractal model a pit therefore removes width from the structural (bending, shear, foundation) "
+                    "springs only: its stiffness drop is small (about 1 % at r = 15 %) and shrinks on rough sets, "
+                    "whose softer contact dilutes it, while with Hertz contact (proportional to the width) the pit "
+                    "weakens the contact too. The paper's results need a contact stiffness that falls with the "
+                    "width, e.g. a normalised form evaluated with a fixed G* while A_a changes, which is not "
+                    "consistent with the dimensional model; we keep the consistent one.")
 
 
 def findings(results: Mapping[str, Any], channel: str | None = None) -> list[Finding]:
@@ -266,7 +269,7 @@ def write_report(out: Path, results: Mapping[str, Any], config: Config, *, wall_
         "sun 18, planet 27, ring 72 (PHYSICS.md), which we use: "
         f"f_m = {d['mesh_hz_theory']:.3f} Hz, f_pc = {d['planet_fault_hz_theory']:.4f} Hz.",
         "- **The pit and the fractal contact.** " + _PIT_CONTACT_WHY + " The rows on Figs. 8, 12 and 16 show the "
-        "consequence. Changing it is a change of the contact model (PHYSICS.md 1.4), left for a decision.",
+        "consequence.",
         "- **Contact-area cap.** For the smooth set A the Majumdar-Bhushan formulas give a real contact area "
         "larger than the nominal Hertz band; we cap it there (contact.py), which levels the TVMS of Fig. 4 off "
         "for large D and small G.",
