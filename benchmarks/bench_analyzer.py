@@ -53,15 +53,14 @@ from __future__ import annotations
 import argparse
 import array
 import os
-import re
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # benchmarks/: ros_harness, imported before rclpy
-from ros_harness import (Node, Subscriber, claim, cpu_seconds, failed_exits, machine_line, new_namespace,  # noqa: E402
-                         parse_args, print_table, threads, verdict)
+from ros_harness import (LOG_FORMAT, Node, Subscriber, claim, cpu_seconds, failed_exits, log_time,  # noqa: E402
+                         machine_line, new_namespace, parse_args, print_table, threads, verdict)
 
 import numpy as np  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
@@ -80,7 +79,6 @@ BATCH = 1280
 CHANNELS = 4
 NPERSEG = 32768
 HOP = NPERSEG // 2
-LOG_FORMAT = "[{severity}] [{time}] [{name}]: {message}"
 NODE_ENV = {"RCUTILS_CONSOLE_OUTPUT_FORMAT": LOG_FORMAT}  # the analyzer's start-up log time is parsed
 
 
@@ -235,12 +233,6 @@ def in_process(seconds: float) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------------------ live run
-def log_time(output: str, pattern: str) -> float | None:
-    """Wall time (s) of the first log line whose message matches ``pattern`` (LOG_FORMAT)."""
-    m = re.search(r"\[INFO\] \[(\d+\.\d+)\] \[[^\]]*\]: " + pattern, output)
-    return float(m.group(1)) if m else None
-
-
 def interp_count(rows: list[tuple[float, float, dict[str, str]]], key: str, stamp: float) -> float:
     stamps = np.array([s for _, s, _ in rows])
     counts = np.array([float(v[key]) for _, _, v in rows])

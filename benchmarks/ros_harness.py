@@ -14,6 +14,7 @@ import argparse
 import os
 import platform
 import random
+import re
 import signal
 import subprocess
 import sys
@@ -33,12 +34,17 @@ os.environ["ROS_DOMAIN_ID"] = str(DOMAIN_ID)
 
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
+from rcl_interfaces.srv import SetParameters  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 
-__all__ = ["DOMAIN_ID", "ROOT", "Node", "Subscriber", "claim", "cpu_seconds", "failed_exits", "machine_line", "new_namespace",
-           "node_env", "parse_args", "print_table", "threads", "verdict"]
+__all__ = ["DOMAIN_ID", "LOG_FORMAT", "ROOT", "Node", "Subscriber", "claim", "cpu_seconds", "failed_exits", "log_time",
+           "machine_line", "new_namespace", "node_env", "parse_args", "print_table", "threads", "verdict"]
 
 CLK_TCK = os.sysconf("SC_CLK_TCK")
+#: Console format with the wall time of each log line; pass ``{"RCUTILS_CONSOLE_OUTPUT_FORMAT": LOG_FORMAT}`` as a
+#: node's ``env`` to read its log times with :func:`log_time`.
+LOG_FORMAT = "[{severity}] [{time}] [{name}]: {message}"
 
 
 def node_env(extra: dict[str, str] | None = None) -> dict[str, str]:
@@ -103,6 +109,12 @@ def failed_exits(script: str, runs: Iterable[tuple[str, int | None, str]]) -> bo
             failed = True
             print(f"{script}: error: the {label} exited {code} on SIGINT; output:\n{output}", file=sys.stderr)
     return failed
+
+
+def log_time(output: str, pattern: str) -> float | None:
+    """Wall time (s) of the first INFO line of ``output`` (in :data:`LOG_FORMAT`) whose message matches ``pattern``."""
+    m = re.search(r"\[INFO\] \[(\d+\.\d+)\] \[[^\]]*\]: " + pattern, output)
+    return float(m.group(1)) if m else None
 
 
 def verdict(ok: bool) -> str:
@@ -177,6 +189,26 @@ class Subscriber:
 
     def spin_for(self, seconds: float) -> None:
         self.spin_until(lambda: False, seconds)
+
+    def set_parameter(self, node: str, name: str, value: object, timeout: float = 10.0) -> float:
+        """Set parameter ``name`` of ``node`` (fully qualified) through its ``set_parameters`` service, spinning
+        meanwhile; the wall time (``time.time()``) when the accepted answer arrived. RuntimeError if the service
+        does not answer within ``timeout`` s or rejects the value (with its reason)."""
+        client = self.node.create_client(SetParameters, f"{node}/set_parameters")
+        try:
+            if not self.spin_until(client.service_is_ready, timeout):
+                raise RuntimeError(f"{node}/set_parameters is not available after {timeout:g} s")
+            request = SetParameters.Request(parameters=[Parameter(name, value=value).to_parameter_msg()])
+            future = client.call_async(request)
+            if not self.spin_until(future.done, timeout):
+                raise RuntimeError(f"{node}/set_parameters did not answer within {timeout:g} s ({name} := {value})")
+            answered = time.time()
+            result = future.result().results[0]
+            if not result.successful:
+                raise RuntimeError(f"{node} rejected {name} := {value}: {result.reason}")
+            return answered
+        finally:
+            self.node.destroy_client(client)
 
     def close(self) -> None:
         self.executor.shutdown()
