@@ -18,7 +18,8 @@ setup(
     ],
     python_requires=">=3.10",
     install_requires=["numpy>=1.26", "scipy>=1.11", "pyyaml>=6", "matplotlib>=3.8", "numba>=0.59",
-                      "rosbags>=0.10"],
+                      "rosbags>=0.10", "threadpoolctl>=3.1"],
+    extras_require={"distributed": ["dask[distributed]>=2024.1"]},   # pgsim sweep --scheduler
     zip_safe=True,
     maintainer="pg_sim_ros maintainers",
     maintainer_email="maintainers@users.noreply.pgsimros.example",

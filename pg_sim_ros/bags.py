@@ -250,6 +250,23 @@ class ArrayStreamBagWriter:
             effort=np.asarray(efforts, dtype=float))
         self._writer.write(self._connections[topic], int(stamp_ns), _TYPESTORE.serialize_cdr(message, JOINT_STATE))
 
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Add or replace one ``custom_data`` entry (written on :meth:`close`), e.g. what is known only at the end.
+
+        Raises
+        ------
+        ValueError
+            If ``key`` or ``value`` is not a str or ``key`` is ``pg_sim_ros.streams``.
+        RuntimeError
+            If the bag is closed.
+        """
+        if self._writer is None:
+            raise RuntimeError(f"bag {self.path} is closed; custom_data can only be set before close()")
+        if not isinstance(key, str) or not isinstance(value, str) or key == STREAMS_KEY:
+            raise ValueError(f"custom_data[{key!r}] = {value!r}: keys and values must be str and {STREAMS_KEY!r} "
+                             "is reserved")
+        self._custom[key] = value
+
     def close(self) -> None:
         """Write the stream descriptions (with counts) and ``custom_data``, then close the bag; idempotent."""
         if self._writer is None:

@@ -1,4 +1,4 @@
-"""``pgsim``: the command line (info, tvms, modal, simulate, analyze, import, compare, replay).
+"""``pgsim``: the command line (info, tvms, modal, simulate, analyze, import, compare, bag, demo, paper, replay).
 
 Exit codes: 0 on success, 2 on bad input (a one-line error naming the parameter and the rule). Heavy imports
 happen inside the subcommands so that ``pgsim --help`` is instant.
@@ -49,9 +49,17 @@ _EPILOG_SIMULATE = """examples:
   pgsim simulate --duration 5 --out bags/paper_5s            paper preset: pit r 15 %, delta 64 %, set A
   pgsim simulate --preset paper-healthy --duration 2 --npz out/healthy.npz
   pgsim simulate my.yaml --set roughness.preset=D --duration 10 --out bags/rough --json
+  pgsim simulate --profile examples/profile_runup.yaml --out bags/runup      400 -> 1200 r/min in 3 s
+  pgsim simulate --profile examples/profile_steps.yaml --settle 0.5 --npz out/steps.npz
+  pgsim simulate --speed-trace examples/speed_trace.csv --out bags/trace     time_s,speed_rpm[,torque_Nm]
 the bag holds /pg_sim/accel (std_msgs/msg/Float64MultiArray, layout [samples, channels], column 0 the time
-in s) and /pg_sim/shafts (sensor_msgs/msg/JointState per batch), the topics of the live node, and the
-resolved configuration in its metadata.
+in s) and /pg_sim/shafts (sensor_msgs/msg/JointState per batch), the topics of the live node, the ground
+truth /pg_sim/truth (same layout: sun_hz, mesh_hz, sun_angle, carrier_angle, planet_rotation, pit_sun_mesh,
+pit_ring_mesh, pit_fault_window) with the pitted tooth's engagement and fault-window times in custom data
+pg_sim_ros.ground_truth, and the resolved configuration (and profile) in its metadata. A profile (YAML:
+speed_rpm and torque_Nm as a number, {steps: ...}, {ramps: ...}, {run_up: ...}, {coast_down: ...} or
+{csv: FILE}; see pg_sim_ros.profiles) sets the speed and load from the first recorded sample; --settle runs
+at its start values; --duration defaults to its length.
 """
 _EPILOG_IMPORT = """examples:
   pgsim import ../shared/data/cwru/IR007_0.mat --out bags/cwru_ir007        CWRU: 12 000 Hz, g to m/s^2
@@ -70,6 +78,22 @@ _EPILOG_COMPARE = """examples:
   pgsim compare bags/sim out/rig.csv --rig-channel acc_x --out out/compare_rig
 writes compare.json (lines found in each with deviations in %, the paper's Table 4; normalised-spectrum and
 envelope RMSE, its Table 5; indicators) and spectra_overlay.png, spectra_overlay_db.png, envelope_overlay.png.
+"""
+_EPILOG_PAPER = """examples:
+  pgsim paper --out out/paper                        the paper preset (planet 27, sun 18, ring 72; pit on planet 1)
+  pgsim paper --set mesh.sun_planet.damping_ratio=0.05 --out out/paper_damped
+writes fig02_contact_stiffness.png ... fig16_fractal_vs_hertz.png, results.json (every number measured),
+table4.csv and REPORT.md (each stated result of the paper next to ours, and why they differ). About 15 s.
+"""
+_EPILOG_SWEEP = """examples:
+  pgsim sweep examples/sweep_grid.yaml --out sweeps/grid               local pool, one worker per core
+  pgsim sweep examples/sweep_random.yaml --out sweeps/random --workers 2 --format npz
+  pgsim sweep spec.yaml --out /shared/sweeps/big --scheduler tcp://10.0.0.5:8786     Dask cluster
+the spec names the base configuration, the duration per case and the axes (lists, grids {from, to, num},
+random draws {dist, ..., count}), combined as their product or zip; see pg_sim_ros.sweep_spec. Writes
+DIR/cases/<case> (one recording per case), DIR/manifest.csv and DIR/manifest.json (parameters, characteristic
+frequencies, health label, indicators, path and SHA-256 per case). Re-running skips the complete cases; exit
+code 1 when a case failed (its error is in the manifest).
 """
 _EPILOG_ANALYZE = """examples:
   pgsim analyze bags/demo_paper_2s --out out/analysis            the recording's own gear set
@@ -362,6 +386,7 @@ def _lin_parker_type(mode_type: str) -> str:
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from .profiles import OperatingProfile, load_profile
     from .simulate import progress_stream, simulate
     from .solver import Simulator
 
@@ -372,12 +397,22 @@ def _simulate(args: argparse.Namespace) -> int:
         print(f"pgsim simulate: error: --out {args.out} exists already; not overwriting a recording",
               file=sys.stderr)
         return 2
-    sim = Simulator(_resolve(args))
+    if args.duration is None and args.profile is None and args.speed_trace is None:
+        print("pgsim simulate: error: give --duration S, or a --profile or --speed-trace that sets it",
+              file=sys.stderr)
+        return 2
+    profile = load_profile(args.profile) if args.profile else (
+        OperatingProfile.from_trace(args.speed_trace) if args.speed_trace else None)
+    config = _resolve(args)
+    if profile is not None:
+        profile.validate(config)
+        config = config.updated(profile.start_values())  # settle at the profile's start
+    sim = Simulator(config)
     if args.settle < 0:
         print(f"pgsim simulate: error: --settle = {args.settle:g} s must be >= 0", file=sys.stderr)
         return 2
     sim.advance(round(args.settle * sim.sample_rate))  # start-up transient, not recorded
-    summary = simulate(sim, args.duration, bag=args.out, npz=args.npz, batch=args.batch,
+    summary = simulate(sim, args.duration, profile=profile, bag=args.out, npz=args.npz, batch=args.batch,
                        progress=None if args.json else progress_stream())
     if args.json:
         print(json.dumps(summary.as_dict()))
@@ -387,6 +422,38 @@ def _simulate(args: argparse.Namespace) -> int:
               f"{', '.join(sim.channel_names)}) in {summary.wall_s:.2f} s, real-time factor "
               f"{summary.real_time_factor:.1f}; wrote {written}")
     return 0
+
+
+def _paper(args: argparse.Namespace) -> int:
+    from .reproduction import reproduce_paper
+
+    run = reproduce_paper(args.out, _resolve(args), settle=args.settle, duration=args.duration,
+                          progress=sys.stderr)
+    print(f"wrote {len(run.files)} files into {run.out} in {run.wall_s:.1f} s; read {run.out / 'REPORT.md'}")
+    return 0
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import MANIFEST_CSV, run_sweep
+    from .sweep_spec import load_spec
+
+    if args.workers is not None and args.workers < 1:
+        print(f"pgsim sweep: error: --workers = {args.workers} must be >= 1", file=sys.stderr)
+        return 2
+    spec = load_spec(args.spec)
+    try:
+        result = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, fmt=args.format)
+    except KeyboardInterrupt:
+        print("pgsim sweep: interrupted; the finished cases are kept: run the same command again to complete "
+              "the sweep", file=sys.stderr)
+        return 130
+    if args.json:
+        print(json.dumps(result.as_dict()))
+    else:
+        print(f"{result.cases} cases: {result.skipped} complete already, {result.ran} run now "
+              f"({result.simulated_s:g} s simulated in {result.wall_s:.1f} s, {result.throughput:.1f} simulated s "
+              f"per s), {result.failed} failed; manifest {result.out / MANIFEST_CSV}")
+    return 1 if result.failed else 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -419,7 +486,13 @@ def build_parser() -> argparse.ArgumentParser:
     simulate = sub.add_parser("simulate", help="simulate a run and record it (rosbag2 MCAP and/or .npz)",
                               epilog=_EPILOG_SIMULATE, formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_config_options(simulate)
-    simulate.add_argument("--duration", type=float, required=True, metavar="S", help="simulated time (s)")
+    simulate.add_argument("--duration", type=float, metavar="S",
+                          help="simulated time (s); required without a profile, else default its length")
+    source = simulate.add_mutually_exclusive_group()
+    source.add_argument("--profile", metavar="PROFILE.yaml",
+                        help="operating profile: speed (r/min) and input torque (N m) over time, see above")
+    source.add_argument("--speed-trace", metavar="CSV",
+                        help="measured speed trace: columns time_s, speed_rpm[, torque_Nm], linear between rows")
     simulate.add_argument("--out", metavar="DIR", help="rosbag2 directory to create (MCAP storage)")
     simulate.add_argument("--npz", metavar="FILE", help="also (or only) write the run as a numpy .npz file")
     simulate.add_argument("--batch", type=int, default=256, metavar="N", help="samples per message (default 256)")
@@ -482,6 +555,30 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--report", default="out/demo_report", metavar="DIR",
                       help="analysis of the recording (default out/demo_report)")
     demo.set_defaults(handler=_demo)
+    paper = sub.add_parser("paper", help="reproduce the paper's Figs. 2-4, 6-8, 10-12, 16 and Table 4: PNGs, "
+                           "results.json and REPORT.md (ours next to the paper's numbers)",
+                           epilog=_EPILOG_PAPER, formatter_class=argparse.RawDescriptionHelpFormatter)
+    _add_config_options(paper)
+    paper.add_argument("--out", required=True, metavar="DIR", help="output folder (created if missing)")
+    paper.add_argument("--duration", type=float, default=4.5, metavar="S",
+                       help="steady-state record per run, rounded up to whole system periods (default 4.5)")
+    paper.add_argument("--settle", type=float, default=1.0, metavar="S",
+                       help="start-up time simulated and dropped before each record (default 1.0)")
+    paper.set_defaults(handler=_paper)
+    sweep = sub.add_parser("sweep", help="simulate every case of a parameter grid: recordings and a labelled "
+                           "manifest (resumable; local pool or Dask)",
+                           epilog=_EPILOG_SWEEP, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sweep.add_argument("spec", metavar="SPEC.yaml", help="sweep specification (base, duration, axes, combine, seed)")
+    sweep.add_argument("--out", required=True, metavar="DIR", help="sweep folder (created if missing; re-run to "
+                       "resume)")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="N", help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="Dask distributed scheduler, e.g. "
+                       "tcp://host:8786 (DIR on a filesystem shared by every worker)")
+    sweep.add_argument("--format", choices=("bag", "npz"), default="bag",
+                       help="recording format: rosbag2 MCAP directory (default) or .npz")
+    sweep.add_argument("--json", action="store_true", help="print the sweep summary as one JSON object")
+    sweep.set_defaults(handler=_sweep)
     sub.add_parser("replay", add_help=False, help="publish a bag's topics with their original timing "
                    "(pgsim replay BAG [--rate R] [--loop] [--topics T ...] [--remap OLD:=NEW ...]; see "
                    "pgsim replay --help)")

@@ -342,22 +342,55 @@ class PlanetaryGeometry:
             [contact_start, contact_end] of the mesh. Sun-side flanks move from the planet tip towards the root
             (s decreasing), ring-side flanks from root to tip.
         """
-        zp = self.planet.teeth
-        pitch_angle = 2.0 * np.pi / zp
-        own = np.asarray(theta, dtype=float)[:, None] - pitch_angle * self.sun_phase(planet_index)
-        k = pitch_angle * np.arange(zp)[None, :]
-        tan_a0 = math.tan(self.planet.pressure_angle)
-        if mesh == "sun":
-            roll = tan_a0 - own + k
-        elif mesh == "ring":
-            # ring-side flank of tooth 0 reaches the pitch point half a planet turn minus half a pitch later
-            roll = tan_a0 + own - k - np.pi + pitch_angle / 2.0
-        else:
-            raise ValueError(f"mesh must be 'sun' or 'ring', not {mesh!r}")
+        roll = self._roll(np.asarray(theta, dtype=float), mesh, planet_index)
         # wrap the roll angle into one planet revolution around the path of contact
         mid = 0.5 * (self.mesh(mesh).contact_start + self.mesh(mesh).contact_end) / self.planet.base_radius
         roll = mid + np.mod(roll - mid + np.pi, 2.0 * np.pi) - np.pi
         return self.planet.base_radius * roll
+
+    def engagement(self, mesh: str, planet_index: int = 0, tooth: int = 0) -> tuple[float, float]:
+        """Planet rotations at which a planet tooth's flank enters and leaves contact in ``mesh``.
+
+        The flank is in contact while its contact coordinate (:meth:`contact_coordinates`) lies on the path of
+        contact, i.e. for ``theta`` in ``[start, end]`` modulo 2 pi.
+
+        Parameters
+        ----------
+        mesh : {"sun", "ring"}
+            Which mesh (the tooth's sun-side or ring-side flank).
+        planet_index : int
+            0-based planet number.
+        tooth : int
+            Planet tooth (0 carries the pit).
+
+        Returns
+        -------
+        (start, end) : tuple of float
+            Rotations relative to the carrier (rad), ``start`` in [0, 2 pi), ``end - start`` the contact ratio
+            times the planet's pitch angle 2 pi / Zp.
+        """
+        m = self.mesh(mesh)
+        base = self.planet.base_radius
+        at_zero = float(self._roll(np.zeros(1), mesh, planet_index)[0, tooth])
+        per_radian = float(self._roll(np.ones(1), mesh, planet_index)[0, tooth]) - at_zero  # +1 or -1
+        lo, hi = sorted((s / base - at_zero) / per_radian for s in (m.contact_start, m.contact_end))
+        start = lo % (2.0 * math.pi)
+        return start, start + hi - lo
+
+    def _roll(self, theta: NDArray[np.float64], mesh: str, planet_index: int) -> NDArray[np.float64]:
+        """Roll angle ``s_p / r_b`` of every planet tooth's flank in ``mesh`` at rotations ``theta`` (rad), shape
+        (M, Zp), not wrapped."""
+        zp = self.planet.teeth
+        pitch_angle = 2.0 * np.pi / zp
+        own = theta[:, None] - pitch_angle * self.sun_phase(planet_index)
+        k = pitch_angle * np.arange(zp)[None, :]
+        tan_a0 = math.tan(self.planet.pressure_angle)
+        if mesh == "sun":
+            return tan_a0 - own + k
+        if mesh == "ring":
+            # ring-side flank of tooth 0 reaches the pitch point half a planet turn minus half a pitch later
+            return tan_a0 + own - k - np.pi + pitch_angle / 2.0
+        raise ValueError(f"mesh must be 'sun' or 'ring', not {mesh!r}")
 
     def mesh(self, name: str) -> Mesh:
         """The mesh called ``name`` ("sun" or "ring")."""

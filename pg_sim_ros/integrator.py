@@ -344,10 +344,14 @@ def _diverged(x, system, limit):  # type: ignore[no-untyped-def]
 
 
 @nb.njit(**_JIT)
-def advance(x, thetas, dtheta, block, block_ids, use_tables, phi, g, obs, obs_g, filter_powers, zc, substeps, h,
+def advance(x, thetas, dthetas, block, block_ids, use_tables, phi, g, obs, obs_g, filter_powers, zc, substeps, h,
             shaft_idx, threshold, limit, out_primitive, out_shaft, out_state, out_fast, block_start,
             system):  # type: ignore[no-untyped-def]
     """Produce ``len(thetas)`` samples (a multiple of ``block``) from ``x``, advanced in place.
+
+    ``thetas[k]`` is the planet rotation at sample ``k`` and ``dthetas[k]`` its advance over that sample (rad):
+    constant at constant speed, the exact increment of a speed that varies (the RK4 steps inside the sample
+    divide it evenly).
 
     For each sample the filtered primitives and shaft coordinates *at* that sample go to ``out_primitive`` and
     ``out_shaft`` (and ``[q, q']`` to ``out_state`` when it has rows), then the state steps to the next sample.
@@ -410,7 +414,8 @@ def advance(x, thetas, dtheta, block, block_ids, use_tables, phi, g, obs, obs_g,
                     break
             if fast:
                 _observe(candidate, now, system, shaft_idx, order)
-                fast = _margin_ok(now[primitives + shafts:], thetas[first] + block * dtheta, system, threshold)
+                end = thetas[first] + block * dthetas[first]
+                fast = _margin_ok(now[primitives + shafts:], end, system, threshold)
         if fast:
             _observe(x, now, system, shaft_idx, order)
             for i in range(block):
@@ -432,7 +437,7 @@ def advance(x, thetas, dtheta, block, block_ids, use_tables, phi, g, obs, obs_g,
                     for r in range(nx):
                         out_state[first + i, r] = x[r]
                 out_fast[first + i] = False
-                _rk4_sample(x, thetas[first + i], dtheta, substeps, h, NONLINEAR, work, system)
+                _rk4_sample(x, thetas[first + i], dthetas[first + i], substeps, h, NONLINEAR, work, system)
         if _diverged(x, system, limit):
             return DIVERGED, first + block
     return OK, thetas.size

@@ -32,6 +32,14 @@ the carrier carries the constant load torque that balances ``T_in`` in the rigid
 Zr / Zs)``). The ring's torsional support holds the reaction. Support damping: every bearing and torsional
 spring has ``c = 2 zeta_s sqrt(k m)``.
 
+Prescribed speed changes: ``q`` is measured from the nominal rigid-body motion, ``rho theta_s(t)`` with ``rho``
+the rigid mode per radian of the sun. When the nominal sun speed changes at ``alpha_s`` (rad/s^2) the motion
+adds the inertia load ``-M rho alpha_s``; the speed-controlled motor that makes the train follow its profile
+supplies the train's inertia torque ``J alpha_s`` on the sun (ideal feed-forward; the brake's load stays
+constant). Together, :attr:`DynamicModel.acceleration_load` ``alpha_s``: no net load on the rigid-body rotation
+(``rho . (J e_s / r_s - M rho) = J - J = 0``), and each mesh carries the inertia torque of the members it
+drives, e.g. the sun meshes ``(J - I_s) alpha_s`` in all.
+
 References
 ----------
 .. [1] R. Li, X. Xiong, J. Ma, M. Zou, Actuators 13(1):1, 2024, Sec. 4. https://doi.org/10.3390/act13010001
@@ -248,6 +256,15 @@ class DynamicModel:
         k_mean = np.repeat([self.params.sun_mesh_stiffness, self.params.ring_mesh_stiffness], count)
         out: NDArray[np.float64] = k_mean * self.contact_side * self.static_deflection
         return out
+
+    @property
+    def acceleration_load(self) -> NDArray[np.float64]:
+        """Generalised forces per unit nominal sun acceleration, ``J e_s / r_s - M rho`` (N per rad/s^2): the
+        motor's feed-forward of the train's inertia torque less the inertia of the accelerated rigid-body
+        motion (module notes)."""
+        load: NDArray[np.float64] = -self.mass * self.rigid_mode
+        load[self.coordinate_index("sun", 2)] += self.train_inertia / self.params.sun.base_radius
+        return load
 
     def coordinate_index(self, body: str, axis: int) -> int:
         """Index in ``q`` of a central body's (x, y, u)[axis] or, for ``"planetN"``, (zeta, eta, u)[axis]."""

@@ -2,9 +2,14 @@
 
 The bag carries the same topics and messages as the live node (:mod:`pg_sim_ros.streams`): per ``batch``
 samples one acceleration message and one shaft ``JointState``, stamped with the sample time of the batch's
-first row (the run starts at t = 0). The ``.npz`` holds the whole run as arrays (``time``, ``acceleration``,
-``shaft`` at every sample, ``channels``, ``shaft_channels``, ``sample_rate``, ``config_json``,
-``kinematics_json``).
+first row (the run starts at t = 0), and the ground truth of the same samples (``/pg_sim/truth``,
+:mod:`pg_sim_ros.ground_truth`) with its events in the custom data ``pg_sim_ros.ground_truth``. The ``.npz``
+holds the whole run as arrays (``time``, ``acceleration``, ``shaft`` at every sample, ``channels``,
+``shaft_channels``, ``sample_rate``, ``config_json``, ``kinematics_json``; ``truth`` and ``truth_channels``,
+the events ``truth_sun_engagement``, ``truth_ring_engagement`` and ``truth_fault_window`` (E, 3) as
+``[start, centre, end]`` times in s, and ``ground_truth_json``; with a profile, ``profile_json``).
+
+An operating profile (:mod:`pg_sim_ros.profiles`) varies the speed and the load along the run.
 """
 
 from __future__ import annotations
@@ -19,8 +24,10 @@ from typing import Any, TextIO
 import numpy as np
 
 from .bags import ArrayStreamBagWriter
-from .solver import SHAFT_CHANNELS, Simulator
-from .streams import ACCEL_TOPIC, SHAFTS_TOPIC, accel_spec, joint_values, run_metadata
+from .ground_truth import TRUTH_CHANNELS, GroundTruth
+from .profiles import OperatingProfile, ProfileDriver
+from .solver import SHAFT_CHANNELS, SimulationChunk, Simulator
+from .streams import ACCEL_TOPIC, SHAFTS_TOPIC, TRUTH_TOPIC, accel_spec, joint_values, run_metadata, truth_spec
 
 __all__ = ["RunSummary", "progress_stream", "simulate"]
 
@@ -48,16 +55,20 @@ class RunSummary:
                 "solver": self.solver}
 
 
-def simulate(sim: Simulator, duration: float, *, bag: str | Path | None = None, npz: str | Path | None = None,
-             batch: int = 256, progress: TextIO | None = None) -> RunSummary:
-    """Advance ``sim`` by ``duration`` seconds and record every sample.
+def simulate(sim: Simulator, duration: float | None = None, *, profile: OperatingProfile | None = None,
+             bag: str | Path | None = None, npz: str | Path | None = None, batch: int = 256,
+             progress: TextIO | None = None) -> RunSummary:
+    """Advance ``sim`` by ``duration`` seconds and record every sample with its ground truth.
 
     Parameters
     ----------
     sim : Simulator
         The simulator, at the start of the part to record.
-    duration : float
-        Simulated time (s), > 0; rounded to whole samples.
+    duration : float, optional
+        Simulated time (s), > 0; rounded to whole samples. Default: the profile's duration.
+    profile : OperatingProfile, optional
+        Speed and input torque from the first recorded sample on (:class:`~pg_sim_ros.profiles.ProfileDriver`;
+        beyond its duration the last values hold); None keeps the configuration's.
     bag : path, optional
         rosbag2 directory to create (must not exist).
     npz : path, optional
@@ -70,7 +81,16 @@ def simulate(sim: Simulator, duration: float, *, bag: str | Path | None = None, 
     Returns
     -------
     RunSummary
+
+    Raises
+    ------
+    ConfigError
+        A profile value the configuration schema does not allow (before anything is written).
     """
+    if duration is None:
+        if profile is None:
+            raise ValueError("give a duration (s) or a profile to simulate")
+        duration = profile.duration
     if not duration > 0.0:
         raise ValueError(f"--duration = {duration!r} s must be > 0")
     if batch < 1:
@@ -78,13 +98,16 @@ def simulate(sim: Simulator, duration: float, *, bag: str | Path | None = None, 
     total = max(1, round(duration * sim.sample_rate))
     started = time.perf_counter()
     last_report = started
-    blocks: list[tuple[np.ndarray, np.ndarray]] = []
-    writer = ArrayStreamBagWriter(bag, [accel_spec(sim)], joint_state_topics=[SHAFTS_TOPIC],
-                                  custom_data=run_metadata(sim)) if bag is not None else None
+    blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+    driver = ProfileDriver(sim, profile) if profile is not None else None
+    truth = GroundTruth(sim.model)
+    extra = {} if profile is None else {"profile": profile.as_dict()}
+    writer = ArrayStreamBagWriter(bag, [accel_spec(sim), truth_spec(sim)], joint_state_topics=[SHAFTS_TOPIC],
+                                  custom_data=run_metadata(sim, **extra)) if bag is not None else None
     try:
         done = 0
         while done < total:
-            chunk = sim.advance(min(batch, total - done))
+            chunk, truth_block = _advance(sim, driver, truth, min(batch, total - done))
             done += chunk.time.size
             acceleration, shaft = chunk.acceleration_block(), chunk.shaft_block()
             if writer is not None:
@@ -93,8 +116,9 @@ def simulate(sim: Simulator, duration: float, *, bag: str | Path | None = None, 
                 joints = joint_values(sim, chunk)
                 writer.write_joint_state(SHAFTS_TOPIC, stamp, joints.names, joints.positions, joints.velocities,
                                          joints.efforts)
+                writer.write(TRUTH_TOPIC, truth_block, stamp)
             if npz is not None:
-                blocks.append((acceleration, shaft))
+                blocks.append((acceleration, shaft, truth_block))
             now = time.perf_counter()
             if progress is not None and (now - last_report > 0.5 or done == total):
                 last_report = now
@@ -103,20 +127,43 @@ def simulate(sim: Simulator, duration: float, *, bag: str | Path | None = None, 
                       file=progress, flush=True)
     finally:
         if writer is not None:
+            writer.set_custom_data("pg_sim_ros.ground_truth", json.dumps(truth.metadata()))
             writer.close()
         if progress is not None:
             print(file=progress)
     wall = time.perf_counter() - started
     if npz is not None:
-        acceleration = np.concatenate([a for a, _ in blocks])
-        shaft = np.concatenate([s for _, s in blocks])
+        acceleration, shaft, truth_blocks = (np.concatenate(column) for column in zip(*blocks))
+        events = {f"truth_{name}": rows for name, rows in truth.events().items()}
         np.savez(npz, time=acceleration[:, 0], acceleration=acceleration[:, 1:], shaft=shaft[:, 1:],
                  channels=np.array(sim.channel_names), shaft_channels=np.array(SHAFT_CHANNELS),
                  sample_rate=sim.sample_rate, config_json=json.dumps(sim.config.nested()),
-                 kinematics_json=json.dumps(sim.model.kinematics.as_dict()))
+                 kinematics_json=json.dumps(sim.model.kinematics.as_dict()), truth=truth_blocks[:, 1:],
+                 truth_channels=np.array(TRUTH_CHANNELS), ground_truth_json=json.dumps(truth.metadata()),
+                 **events, **{f"{k}_json": json.dumps(v) for k, v in extra.items()})
     return RunSummary(samples=total, simulated_s=total / sim.sample_rate, wall_s=wall,
                       bag=None if bag is None else str(bag), npz=None if npz is None else str(npz),
                       solver=sim.describe())
+
+
+def _advance(sim: Simulator, driver: ProfileDriver | None, truth: GroundTruth, count: int
+             ) -> tuple[SimulationChunk, np.ndarray]:
+    """The next ``count`` samples and their ground truth, following the profile: advanced in pieces that end
+    at the profile's changes, so that each piece runs with the TVMS tables in force at its start."""
+    chunks, truths = [], []
+    while True:
+        take = count
+        if driver is not None:
+            driver.apply_due()
+            take = min(count, driver.samples_to_next_change() or count)
+        tables = sim.model.tables
+        chunk = sim.advance(take)
+        chunks.append(chunk)
+        truths.append(truth.add(chunk, tables))
+        count -= take
+        if count == 0:
+            break
+    return SimulationChunk.concatenate(chunks), np.concatenate(truths)
 
 
 def progress_stream() -> TextIO | None:

@@ -21,6 +21,16 @@ Speed: at constant speed, when one planet revolution relative to the carrier spa
 samples, the affine periodic system is integrated through transition tables built once per revolution and
 configuration (lazily, block by block, on all cores); otherwise, and whenever a mesh nears contact loss, RK4
 runs directly. Both give the same numbers to rounding.
+
+Varying speed (:meth:`Simulator.follow_speed`): the sun speed follows a piecewise-linear schedule and the
+nominal motion is its exact integral, sample by sample (the RK4 steps inside a sample divide that sample's
+rotation evenly), so the mesh phase, the shaft angles and the recorded speeds are those of the schedule and not
+of a staircase. The model's speed-dependent terms (the frame rate ``Omega_c`` of the gyroscopic and
+centripetal matrices, the rate of the transmission error) follow in steps: they are refreshed every
+``interval`` samples with the mean speed of the next step. The motor follows the schedule: it supplies the
+train's inertia torque ``J alpha_s`` on top of ``T_in`` (:attr:`pg_sim_ros.model.DynamicModel.acceleration_load`),
+so the rigid-body rotation follows the schedule and the meshes carry the inertia loads of the members they
+drive; the carrier's load torque stays constant.
 """
 
 from __future__ import annotations
@@ -28,8 +38,9 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -42,6 +53,8 @@ from .model import DynamicModel, table_alignment
 from .sensors import SensorLayout, butterworth_state_space, hann_path_gain, noise_std
 
 __all__ = ["SHAFT_CHANNELS", "SHAFT_UNITS", "PreparedChange", "SimulationChunk", "SimulationDiverged", "Simulator"]
+
+SPEED_KEY = "operating.sun_speed_rpm"
 
 #: Shaft channels: angles in [0, 2 pi) (rad) and speeds (rad/s) of the sun (input) and carrier (output).
 SHAFT_CHANNELS = ("sun_angle", "carrier_angle", "sun_speed", "carrier_speed")
@@ -80,6 +93,11 @@ class SimulationChunk:
     planet_rotation : ndarray, shape (n,)
         Nominal rotation of the planets relative to the carrier (rad, in [0, 2 pi), in the sense the sun
         drives them): the phase of the mesh-stiffness tables.
+    nominal_shaft : ndarray, shape (n, 4)
+        :data:`SHAFT_CHANNELS` of the nominal (rigid-body) motion, without the vibration (rad, rad/s): the
+        motion the mesh phase follows.
+    sun_acceleration : ndarray, shape (n,)
+        Angular acceleration of the nominal sun motion (rad/s^2), over each sample.
     """
 
     time: NDArray[np.float64]
@@ -88,6 +106,13 @@ class SimulationChunk:
     fast: NDArray[np.bool_]
     state: NDArray[np.float64]
     planet_rotation: NDArray[np.float64]
+    nominal_shaft: NDArray[np.float64]
+    sun_acceleration: NDArray[np.float64]
+
+    @classmethod
+    def concatenate(cls, parts: Sequence[SimulationChunk]) -> SimulationChunk:
+        """Consecutive chunks as one."""
+        return cls(*(np.concatenate([getattr(p, f.name) for p in parts]) for f in fields(cls)))
 
     def acceleration_block(self) -> NDArray[np.float64]:
         """``[time, channels...]`` as one (n, 1 + C) array: the layout of the published messages."""
@@ -98,11 +123,13 @@ class SimulationChunk:
         return np.column_stack([self.time, self.shaft])
 
 
-def kernel_system(model: DynamicModel, layout: SensorLayout, order: int,
-                  cutoff_hz: float) -> integrator.KernelSystem:
+def kernel_system(model: DynamicModel, layout: SensorLayout, order: int, cutoff_hz: float, *,
+                  sun_acceleration: float = 0.0) -> integrator.KernelSystem:
     """The model and sensors as the arrays :func:`pg_sim_ros.integrator.rhs` reads.
 
-    Sparse forms: ``A0 = -M^-1 [K | C]`` in CSR, each mesh row as its nonzero indices and values.
+    Sparse forms: ``A0 = -M^-1 [K | C]`` in CSR, each mesh row as its nonzero indices and values. The
+    generalised forces are those of ``model`` plus the load of a nominal sun acceleration ``sun_acceleration``
+    (rad/s^2, :attr:`~pg_sim_ros.model.DynamicModel.acceleration_load`).
     """
     n = model.dof
     a0 = -np.hstack([model.stiffness, model.damping]) / model.mass[:, None]
@@ -119,8 +146,9 @@ def kernel_system(model: DynamicModel, layout: SensorLayout, order: int,
     sections = order // 2
     q = np.array([1.0 / (2.0 * math.cos((2 * k + 1) * math.pi / (2 * order))) for k in range(sections)])
     return integrator.KernelSystem(
-        a_ptr=a_ptr, a_idx=cols.astype(np.int64), a_val=a0[rows, cols].copy(), force=model.force / model.mass,
+        a_ptr=a_ptr, a_idx=cols.astype(np.int64), a_val=a0[rows, cols].copy(),
         mesh_idx=mesh_idx, mesh_val=mesh_val, mesh_val_m=mesh_val / model.mass[mesh_idx],
+        force=(model.force + sun_acceleration * model.acceleration_load) / model.mass,
         table=np.ascontiguousarray(model.mesh_table), half_backlash=model.half_backlash, side=model.contact_side,
         damping=model.mesh_damping, amp=model.error_amplitude, phase_sin=np.sin(model.error_phase),
         phase_cos=np.cos(model.error_phase), zp=float(model.geometry.planet.teeth), rate=model.planet_rate,
@@ -174,12 +202,13 @@ class _Setup:
     block: int
     use_tables: bool
     shaft_idx: NDArray[np.int64]
+    sun_acceleration: float = 0.0
     tables: tuple[NDArray[np.float64], ...] | None = None
     built: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=np.bool_))
     table_build_seconds: float = 0.0
 
     @classmethod
-    def build(cls, cfg: Config, model: DynamicModel) -> _Setup:
+    def build(cls, cfg: Config, model: DynamicModel, sun_acceleration: float = 0.0) -> _Setup:
         layout = SensorLayout.from_values(cfg)
         sample_rate = float(cfg["solver.sample_rate"])
         order = int(cfg["solver.antialias_order"])
@@ -194,7 +223,7 @@ class _Setup:
                 per = alignment[1]  # table points at multiples of 1/per sample: step from point to point
                 substeps = per * math.ceil(substeps / per)
         step = 1.0 / (sample_rate * substeps)
-        system = kernel_system(model, layout, order, cutoff)
+        system = kernel_system(model, layout, order, cutoff, sun_acceleration=sun_acceleration)
         n = model.dof
         size = 2 * n + system.prim_acc.size * order
         revolution = sample_rate / model.kinematics.planet_relative_hz
@@ -214,7 +243,7 @@ class _Setup:
                    limit=DIVERGENCE_FACTOR * np.abs(model.mesh_rows @ model.static_state) + model.half_backlash,
                    period=period, block=block,
                    use_tables=periodic and table_bytes <= float(cfg["solver.table_memory_mb"]) * 1e6,
-                   shaft_idx=shaft_idx)
+                   shaft_idx=shaft_idx, sun_acceleration=sun_acceleration)
 
     def filters_like(self, other: _Setup) -> bool:
         """Whether the anti-alias filter states of ``other`` mean the same here (same primitives and filter)."""
@@ -263,6 +292,49 @@ class _Ramp:
         return values, min(self.first + self.samples, self.first + (step + 1) * self.interval)
 
 
+@dataclass(frozen=True)
+class _SpeedSchedule:
+    """A piecewise-linear sun speed over sample indices: linear between breakpoints, a step where two share a
+    sample, the speed of a breakpoint in force from it on (:meth:`Simulator.follow_speed`)."""
+
+    samples: NDArray[np.int64]   #: breakpoint sample indices, nondecreasing
+    hz: NDArray[np.float64]      #: sun speed at each breakpoint (Hz)
+    sample_rate: float           #: (Hz)
+    interval: int                #: samples between refreshes of the model's speed
+
+    @property
+    def end(self) -> int:
+        """Sample of the last breakpoint: the schedule ends there, at the last speed."""
+        return int(self.samples[-1])
+
+    def line(self, sample: int) -> tuple[float, float]:
+        """Speed (Hz) at ``sample`` and its rate of change (Hz/s) over the piece that starts there or holds it."""
+        j = int(np.searchsorted(self.samples, sample, side="right")) - 1
+        if j >= self.samples.size - 1:
+            return float(self.hz[-1]), 0.0
+        slope = (self.hz[j + 1] - self.hz[j]) / (self.samples[j + 1] - self.samples[j]) * self.sample_rate
+        return float(self.hz[j] + slope * (sample - self.samples[j]) / self.sample_rate), float(slope)
+
+    def next_action(self, sample: int) -> int:
+        """The next sample after ``sample`` at which the model is refreshed: ``interval`` later, or the next
+        breakpoint if that comes first."""
+        later = self.samples[self.samples > sample]
+        return int(min(sample + self.interval, later[0])) if later.size else sample + self.interval
+
+
+class _Phase(NamedTuple):
+    """The nominal motion over consecutive samples (:meth:`Simulator._angles`)."""
+
+    theta: NDArray[np.float64]         #: planet rotation relative to the carrier (rad, [0, 2 pi))
+    dtheta: NDArray[np.float64]        #: its advance over each sample (rad)
+    carrier: NDArray[np.float64]       #: carrier angle (rev, [0, 1))
+    sun: NDArray[np.float64]           #: sun angle (rev, [0, 1))
+    sun_hz: NDArray[np.float64]        #: sun speed (Hz)
+    carrier_hz: NDArray[np.float64]    #: carrier speed (Hz)
+    sun_acceleration: NDArray[np.float64]  #: (rad/s^2)
+    index: NDArray[np.int64]           #: index in the revolution of the transition tables (0 without)
+
+
 class Simulator:
     """Streaming simulation of one configuration.
 
@@ -296,6 +368,8 @@ class Simulator:
         self._base = 0
         self._rng = np.random.default_rng(int(config["sensors.noise_seed"]))
         self._ramp: _Ramp | None = None
+        self._schedule: _SpeedSchedule | None = None
+        self._refresh_at = 0         # sample of the schedule's next refresh of the model
 
     # ------------------------------------------------------------------------------------------- properties
     @property
@@ -347,7 +421,17 @@ class Simulator:
     def uses_tables(self) -> bool:
         """Whether the periodic transition tables are in use (constant speed, an integer number of samples
         per planet revolution, within ``solver.table_memory_mb``)."""
-        return self._setup.use_tables
+        return self._setup.use_tables and self._schedule is None
+
+    @property
+    def sun_acceleration(self) -> float:
+        """Angular acceleration of the nominal sun motion now in force (rad/s^2; 0 at constant speed)."""
+        return self._setup.sun_acceleration
+
+    @property
+    def speed_schedule_end(self) -> int | None:
+        """Sample at which the speed schedule in progress (:meth:`follow_speed`) ends, or None."""
+        return None if self._schedule is None else self._schedule.end
 
     def describe(self) -> dict[str, Any]:
         """Solver facts for logs and metadata: step, substeps, highest natural frequency, path."""
@@ -359,29 +443,49 @@ class Simulator:
                 "table_build_s": round(s.table_build_seconds, 3)}
 
     # ------------------------------------------------------------------------------------------- stepping
-    def _angles(self, first: int, count: int) -> tuple[NDArray[np.float64], NDArray[np.float64],
-                                                       NDArray[np.float64], NDArray[np.int64]]:
-        """Planet rotation (rad), carrier and sun angles (rev) of samples ``first ..``, and their indices in
-        the revolution (exact integer arithmetic with the tables)."""
+    def _angles(self, first: int, count: int) -> _Phase:
+        """The nominal motion of samples ``first ..`` from the phase at ``_base``: at the configuration's constant
+        speed (with the tables, by exact integer arithmetic in the revolution) or, during a speed schedule, as
+        the exact integral of its linear piece (``_base`` and the samples lie in one piece)."""
         kin, s = self._model.kinematics, self._setup
         offset = np.arange(first - self._base, first - self._base + count)
         planet_base, carrier_base, sun_base = self._phase_base
-        if s.use_tables:
-            index = offset % s.period
-            planet = planet_base + index / s.period
-        else:
-            index = np.zeros(count, dtype=np.int64)
-            planet = planet_base + offset * (kin.planet_relative_hz / s.sample_rate)
-        theta = 2.0 * math.pi * np.mod(planet, 1.0)
-        carrier = np.mod(carrier_base + offset * (kin.carrier_hz / s.sample_rate), 1.0)
-        sun = np.mod(sun_base + offset * (kin.sun_hz / s.sample_rate), 1.0)
-        return theta, carrier, sun, index
+        if self._schedule is None:
+            if s.use_tables:
+                index = offset % s.period
+                planet = planet_base + index / s.period
+            else:
+                index = np.zeros(count, dtype=np.int64)
+                planet = planet_base + offset * (kin.planet_relative_hz / s.sample_rate)
+            return _Phase(theta=2.0 * math.pi * np.mod(planet, 1.0),
+                          dtheta=np.full(count, 2.0 * math.pi * kin.planet_relative_hz / s.sample_rate),
+                          carrier=np.mod(carrier_base + offset * (kin.carrier_hz / s.sample_rate), 1.0),
+                          sun=np.mod(sun_base + offset * (kin.sun_hz / s.sample_rate), 1.0),
+                          sun_hz=np.full(count, kin.sun_hz), carrier_hz=np.full(count, kin.carrier_hz),
+                          sun_acceleration=np.zeros(count), index=index)
+        hz, rate = self._schedule.line(self._base)
+        tau = np.append(offset, first - self._base + count) / s.sample_rate
+        turns = tau * (hz + 0.5 * rate * tau)  # sun revolutions since _base, one sample further for the advance
+        planet = planet_base + turns * (kin.planet_relative_hz / kin.sun_hz)
+        sun_hz = hz + rate * tau[:-1]
+        return _Phase(theta=2.0 * math.pi * np.mod(planet[:-1], 1.0), dtheta=2.0 * math.pi * np.diff(planet),
+                      carrier=np.mod(carrier_base + turns[:-1] * (kin.carrier_hz / kin.sun_hz), 1.0),
+                      sun=np.mod(sun_base + turns[:-1], 1.0), sun_hz=sun_hz,
+                      carrier_hz=sun_hz * (kin.carrier_hz / kin.sun_hz),
+                      sun_acceleration=np.full(count, 2.0 * math.pi * rate), index=np.zeros(count, dtype=np.int64))
+
+    def _rebase(self) -> None:
+        """Restart the phase bookkeeping at the delivered sample (dropping the undelivered rest of a block)."""
+        self._rewind()
+        phase = self._angles(self._delivered, 1)
+        self._phase_base = (float(phase.theta[0]) / (2.0 * math.pi), float(phase.carrier[0]), float(phase.sun[0]))
+        self._base = self._computed
 
     def build_tables(self) -> None:
         """Build the transition tables of the whole revolution now (all cores), instead of block by block as
         the run first reaches them; a no-op without tables. A live stream calls it before it starts pacing."""
         s = self._setup
-        if s.use_tables:
+        if self.uses_tables:
             self._tables_for(np.arange(s.period // s.block, dtype=np.int64))
 
     def _tables_for(self, block_ids: NDArray[np.int64]) -> tuple[NDArray[np.float64], ...]:
@@ -408,9 +512,9 @@ class Simulator:
         """Integrate ``count`` samples (a multiple of the block) from ``_computed``; returns the raw outputs."""
         s = self._setup
         first = self._computed
-        theta, carrier, sun, index = self._angles(first, count)
-        use_tables = s.use_tables and not record_state
-        block_ids = (index[::s.block] // s.block).astype(np.int64)
+        phase = self._angles(first, count)
+        use_tables = self.uses_tables and not record_state
+        block_ids = (phase.index[::s.block] // s.block).astype(np.int64)
         tables = self._tables_for(block_ids) if use_tables else (
             np.zeros((1, 1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1)))
         block = s.block if use_tables else 1
@@ -421,17 +525,19 @@ class Simulator:
         fast = np.zeros(count, dtype=np.bool_)
         block_start = self._x.copy()
         status, done = integrator.advance(
-            x, theta, 2.0 * math.pi * self._model.kinematics.planet_relative_hz / s.sample_rate, block,
-            block_ids, use_tables, *tables, s.filter_powers, s.filter_powers[:, s.filter_powers.shape[1] - 2, :],
-            s.substeps, s.step, s.shaft_idx, s.threshold, s.limit, primitive, shaft, state, fast, block_start,
-            s.system)
+            x, phase.theta, phase.dtheta, block, block_ids, use_tables, *tables, s.filter_powers,
+            s.filter_powers[:, s.filter_powers.shape[1] - 2, :], s.substeps, s.step, s.shaft_idx, s.threshold,
+            s.limit, primitive, shaft, state, fast, block_start, s.system)
         if status != integrator.OK:
             raise SimulationDiverged(self._divergence_message(first + done))
         self._block_start = block_start
         self._x = x
         self._computed += count
         times = np.arange(first, first + count) / s.sample_rate
-        return (times, self._channels(primitive, carrier), self._shafts(shaft, carrier, sun), fast, state, theta)
+        two_pi = 2.0 * math.pi
+        nominal = two_pi * np.column_stack([phase.sun, phase.carrier, phase.sun_hz, phase.carrier_hz])
+        return (times, self._channels(primitive, phase.carrier), self._shafts(shaft, nominal), fast, state,
+                phase.theta, nominal, phase.sun_acceleration)
 
     def advance(self, count: int, *, record_state: bool = False) -> SimulationChunk:
         """Return the next ``count`` samples.
@@ -453,6 +559,8 @@ class Simulator:
             raise ValueError(f"count = {count} must be >= 0")
         if self._ramp is not None:
             return self._advance_ramping(count, record_state)
+        if self._schedule is not None:
+            return self._advance_scheduled(count, record_state)
         return self._advance_plain(count, record_state)
 
     def _advance_plain(self, count: int, record_state: bool) -> SimulationChunk:
@@ -461,7 +569,7 @@ class Simulator:
         parts = [self._pending] if self._pending else []
         have = len(self._pending[0]) if self._pending else 0
         if count > have:
-            block = 1 if record_state or not self._setup.use_tables else self._setup.block
+            block = 1 if record_state or not self.uses_tables else self._setup.block
             parts.append(self._integrate(-(-(count - have) // block) * block, record_state))
         if not parts:
             parts = [self._integrate(0, record_state)]
@@ -470,14 +578,14 @@ class Simulator:
         rest = [column[count:] for column in merged]
         self._pending = tuple(rest) if len(rest[0]) else ()
         self._delivered += count
-        time_, acceleration, shaft, fast, state, theta = out
+        time_, acceleration, shaft, fast, state, theta, nominal, sun_acceleration = out
         if self._setup.layout.noise_density > 0.0 and count:
             acceleration = acceleration + noise_std(self._setup.layout.noise_density, self.sample_rate) * \
                 self._rng.standard_normal(acceleration.shape)
         if not record_state:
             state = np.empty((0, 2 * self._model.dof))
         return SimulationChunk(time=time_, acceleration=acceleration, shaft=shaft, fast=fast, state=state,
-                               planet_rotation=theta)
+                               planet_rotation=theta, nominal_shaft=nominal, sun_acceleration=sun_acceleration)
 
     def _advance_ramping(self, count: int, record_state: bool) -> SimulationChunk:
         """:meth:`advance` split at the ramp's steps, each applied with :meth:`update` before its samples."""
@@ -496,8 +604,41 @@ class Simulator:
             take = min(remaining, until - self._delivered)
             parts.append(self._advance_plain(take, record_state))
             remaining -= take
-        return SimulationChunk(*(np.concatenate([getattr(p, f) for p in parts])
-                                 for f in ("time", "acceleration", "shaft", "fast", "state", "planet_rotation")))
+        return SimulationChunk.concatenate(parts)
+
+    def _advance_scheduled(self, count: int, record_state: bool) -> SimulationChunk:
+        """:meth:`advance` split at the speed schedule's refreshes, each applied before its samples; what is due
+        at the last sample delivered (a refresh, the schedule's end) is applied before returning, so the model
+        in force after the call is the one the next samples use."""
+        parts = []
+        remaining = count
+        while True:
+            self._schedule_due()
+            if self._schedule is None or remaining == 0:
+                break
+            take = min(remaining, self._refresh_at - self._delivered)
+            parts.append(self._advance_plain(take, record_state))
+            remaining -= take
+        if remaining or not parts:
+            parts.append(self._advance_plain(remaining, record_state))
+        return SimulationChunk.concatenate(parts)
+
+    def _schedule_due(self) -> None:
+        """Refresh the model's speed when the schedule is due: the mean speed and the acceleration of the next
+        step (the TVMS tables are kept: only RK4 runs during a schedule); at its end, its last speed."""
+        schedule = self._schedule
+        if schedule is None or self._delivered < self._refresh_at:
+            return
+        self._rebase()
+        if self._delivered >= schedule.end:
+            self.apply(self._prepare({SPEED_KEY: 60.0 * float(schedule.hz[-1])}, 0.0))
+            self._schedule = None
+            return
+        until = schedule.next_action(self._delivered)
+        hz, rate = schedule.line(self._delivered)
+        mean = hz + 0.5 * rate * (until - self._delivered) / schedule.sample_rate
+        self.apply(self._prepare({SPEED_KEY: 60.0 * mean}, 2.0 * math.pi * rate, keep_tables=True))
+        self._refresh_at = until
 
     def _rewind(self) -> None:
         """Drop the undelivered rest of the last block: recompute the state at the delivered sample by RK4."""
@@ -527,18 +668,17 @@ class Simulator:
                 out.append((radial + np.sum(gains * forces, axis=1) / model.params.ring.mass)[:, None])
         return np.hstack(out)
 
-    def _shafts(self, coords: NDArray[np.float64], carrier_rev: NDArray[np.float64],
-                sun_rev: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Shaft angles and speeds: nominal motion plus the vibratory rotation ``u / r``."""
-        model = self._model
-        r_c, r_s = model.params.carrier.base_radius, model.params.sun.base_radius
-        kin = model.kinematics
+    def _shafts(self, coords: NDArray[np.float64], nominal: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Shaft angles and speeds: the nominal motion (:data:`SHAFT_CHANNELS`) plus the vibratory rotation
+        ``u / r``."""
+        params = self._model.params
+        r_c, r_s = params.carrier.base_radius, params.sun.base_radius
         two_pi = 2.0 * math.pi
         return np.column_stack([
-            np.mod(two_pi * sun_rev + coords[:, 0] / r_s, two_pi),
-            np.mod(two_pi * carrier_rev + coords[:, 1] / r_c, two_pi),
-            two_pi * kin.sun_hz + coords[:, 2] / r_s,
-            two_pi * kin.carrier_hz + coords[:, 3] / r_c])
+            np.mod(nominal[:, 0] + coords[:, 0] / r_s, two_pi),
+            np.mod(nominal[:, 1] + coords[:, 1] / r_c, two_pi),
+            nominal[:, 2] + coords[:, 2] / r_s,
+            nominal[:, 3] + coords[:, 3] / r_c])
 
     def _divergence_message(self, sample: int) -> str:
         cfg = self._config
@@ -562,14 +702,20 @@ class Simulator:
         the new static equilibrium); the filter states carry over unless the channels change; the shaft
         angles and the planet rotation continue from where they are.
 
-        A ramp in progress (:meth:`ramp`) is cancelled.
+        A ramp in progress (:meth:`ramp`) is cancelled, and so is a speed schedule (:meth:`follow_speed`) when
+        ``changes`` set ``operating.sun_speed_rpm``; other changes leave the schedule running.
 
         Returns
         -------
         Config
             The configuration now in force.
         """
-        config = self._update(changes)
+        ends_schedule = self._schedule is not None and SPEED_KEY in changes
+        if ends_schedule:
+            self._rebase()
+        config = self.apply(self._prepare(changes, 0.0 if ends_schedule else self.sun_acceleration))
+        if ends_schedule:
+            self._schedule = None
         self._ramp = None
         return config
 
@@ -592,6 +738,9 @@ class Simulator:
             raise ValueError(f"ramp duration = {duration!r} s must be > 0")
         if interval < 1:
             raise ValueError(f"ramp interval = {interval} must be >= 1 sample")
+        if self._schedule is not None:
+            raise ValueError("a speed schedule (follow_speed) is in progress: update operating.sun_speed_rpm to "
+                             "end it before starting a ramp")
         target = self._config.updated(changes)
         start = {}
         for key in changes:
@@ -603,6 +752,48 @@ class Simulator:
                            integers={k for k in changes if isinstance(target[k], int)})
         return target
 
+    def follow_speed(self, times: Sequence[float], speeds_rpm: Sequence[float], *, interval: int = 256) -> None:
+        """Let the sun speed follow a piecewise-linear schedule from the current sample on.
+
+        The speed is linear in time between breakpoints, steps where two breakpoints share a time and, from the
+        last breakpoint on, stays at its speed (the configuration then holds it). The nominal motion is the exact
+        integral of this speed at every sample, and the motor supplies the inertia torque of the acceleration
+        (module notes); the model's speed-dependent terms are refreshed every ``interval`` samples and at every
+        breakpoint. The TVMS tables in force are kept until the end (RK4 runs throughout). A ramp in progress
+        is cancelled; :meth:`update` of ``operating.sun_speed_rpm`` ends the schedule early.
+
+        Parameters
+        ----------
+        times : sequence of float
+            Breakpoint times from now (s), nondecreasing, starting at 0; rounded to whole samples.
+        speeds_rpm : sequence of float
+            Sun speed at each breakpoint (r/min), each allowed for ``operating.sun_speed_rpm``.
+        interval : int
+            Samples between refreshes of the speed-dependent terms (>= 1; 256 = 20 ms at 12.8 kHz).
+
+        Raises
+        ------
+        ConfigError
+            A speed outside the range of ``operating.sun_speed_rpm`` (nothing changes).
+        ValueError
+            Times that do not start at 0 or decrease, unequal lengths, or ``interval`` < 1.
+        """
+        t = np.asarray(times, dtype=float)
+        rpm = np.asarray(speeds_rpm, dtype=float)
+        if t.ndim != 1 or t.shape != rpm.shape or t.size < 1:
+            raise ValueError(f"follow_speed needs as many speeds as times (>= 1), got {t.shape} and {rpm.shape}")
+        if t[0] != 0.0 or np.any(np.diff(t) < 0.0) or not np.all(np.isfinite(t)):
+            raise ValueError(f"follow_speed times must start at 0 and never decrease, got {t.tolist()[:8]} s")
+        if interval < 1:
+            raise ValueError(f"follow_speed interval = {interval} must be >= 1 sample")
+        for value in (rpm.min(), rpm.max()):
+            self._config.updated({SPEED_KEY: float(value)})
+        self._rebase()
+        self._ramp = None
+        self._schedule = _SpeedSchedule(samples=self._delivered + np.round(t * self.sample_rate).astype(np.int64),
+                                        hz=rpm / 60.0, sample_rate=self.sample_rate, interval=interval)
+        self._refresh_at = self._delivered
+
     def prepare(self, changes: Mapping[str, Any]) -> PreparedChange:
         """Validate ``changes`` and build everything they need, without touching the run (first phase of
         :meth:`update`; a ROS node calls it from its on-set-parameters callback).
@@ -612,17 +803,27 @@ class Simulator:
         ConfigError, ModelError
             When the change is invalid; the simulator is unchanged.
         """
+        return self._prepare(changes, self.sun_acceleration)
+
+    def _prepare(self, changes: Mapping[str, Any], sun_acceleration: float, *,
+                 keep_tables: bool = False) -> PreparedChange:
+        """:meth:`prepare` with the nominal sun acceleration (rad/s^2) of the new set-up; ``keep_tables`` reuses
+        the TVMS tables whenever the change leaves their values alone, even if a new speed would align others."""
         config = self._config.updated(changes)
         touched = frozenset(k for k in config if config[k] != self._config[k])
-        if not touched:
+        if not touched and sun_acceleration == self.sun_acceleration:
             return PreparedChange(base=self._config, config=config, touched=touched, model=None, setup=None)
+        if not touched:
+            return PreparedChange(base=self._config, config=config, touched=touched, model=self._model,
+                                  setup=_Setup.build(config, self._model, sun_acceleration))
         alignment = table_alignment(config)
         points = alignment[0] if alignment else None
-        reuse = not any(k.startswith(_TVMS_PREFIXES) for k in touched) and self._model.tables.theta.size == (
-            points or config["gears.planet_teeth"] * config["tvms.points_per_mesh"])
+        aligned = self._model.tables.theta.size == (points or config["gears.planet_teeth"]
+                                                    * config["tvms.points_per_mesh"])
+        reuse = not any(k.startswith(_TVMS_PREFIXES) for k in touched) and (keep_tables or aligned)
         model = DynamicModel.from_values(config, self._model.tables if reuse else None)
         return PreparedChange(base=self._config, config=config, touched=touched, model=model,
-                              setup=_Setup.build(config, model))
+                              setup=_Setup.build(config, model, sun_acceleration))
 
     def apply(self, prepared: PreparedChange) -> Config:
         """Put a change from :meth:`prepare` in force at the current sample (second phase of :meth:`update`).
@@ -634,8 +835,7 @@ class Simulator:
         if prepared.model is None or prepared.setup is None:
             return self._config
         config, model, setup = prepared.config, prepared.model, prepared.setup
-        self._rewind()
-        planet, carrier, sun, _ = self._angles(self._delivered, 1)
+        self._rebase()
         old_dof, old_x = self._model.dof, self._x
         x = np.zeros(setup.size)
         if model.dof == old_dof:
@@ -645,8 +845,6 @@ class Simulator:
         if setup.filters_like(self._setup):
             x[2 * model.dof:] = old_x[2 * old_dof:]
         self._config, self._model, self._setup, self._x = config, model, setup, x
-        self._phase_base = (float(planet[0]) / (2.0 * math.pi), float(carrier[0]), float(sun[0]))
-        self._base = self._computed
         if "sensors.noise_seed" in prepared.touched:
             self._rng = np.random.default_rng(int(config["sensors.noise_seed"]))
         return config

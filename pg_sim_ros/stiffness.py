@@ -303,6 +303,34 @@ class MeshStiffnessTables:
         lowered = self.table(mesh)[self.pit_planet] < healthy * (1.0 - 1e-9)
         return float(np.count_nonzero(lowered) * 360.0 / self.theta.size), lowered
 
+    def fault_interval(self, mesh: MeshName) -> tuple[float, float] | None:
+        """Planet rotations (rad) between which the pit lowers ``mesh``'s interpolated stiffness.
+
+        The tables are interpolated linearly, so the stiffness starts to fall right after the last table point
+        before the lowered ones (:meth:`fault_window`) and is back at the first point after them: the open
+        interval ``(start, end)`` modulo 2 pi, ``start`` in [0, 2 pi).
+
+        Returns
+        -------
+        (start, end) or None
+            None when the pit is not on ``mesh``'s flank.
+
+        Raises
+        ------
+        ModelError
+            If the lowered points do not form one window per revolution.
+        """
+        _, lowered = self.fault_window(mesh)
+        if not lowered.any():
+            return None
+        starts = np.flatnonzero(lowered & ~np.roll(lowered, 1))
+        if starts.size != 1:
+            raise ModelError(f"the pit lowers the {mesh} mesh stiffness in {starts.size} separate windows per "
+                             "revolution; expected one")
+        step = 2.0 * np.pi / self.theta.size
+        start = float((starts[0] - 1) % self.theta.size) * step
+        return start, start + (np.count_nonzero(lowered) + 1) * step
+
     def summary(self) -> dict[str, dict[str, float]]:
         """Per mesh: contact ratio, healthy k_min/k_max/k_mean (N/m) and, with a pit, k_fault_min (N/m) and
         fault_window_deg (deg)."""

@@ -13,6 +13,10 @@ and :data:`SHAFTS_TOPIC` without a namespace:
   relative to the carrier, counter-clockwise positive like the others, so negative speed; effort 0, the
   planets idle).
 
+A recording (``pgsim simulate``) adds ``truth``: ``std_msgs/msg/Float64MultiArray`` batches in the layout of
+``accel``, column 0 the time (s), then :data:`~pg_sim_ros.ground_truth.TRUTH_CHANNELS`, the ground truth of
+every sample (:mod:`pg_sim_ros.ground_truth`).
+
 Metadata (bag ``custom_data``, JSON strings): the resolved configuration, the solver facts, the
 characteristic frequencies of the gear set (ground truth for analysis) and what each channel measures.
 """
@@ -25,12 +29,15 @@ from dataclasses import dataclass
 from typing import Any
 
 from .bags import StreamSpec
+from .ground_truth import TRUTH_CHANNELS, TRUTH_UNITS
 from .solver import SimulationChunk, Simulator
 
-__all__ = ["ACCEL_TOPIC", "SHAFTS_TOPIC", "JointValues", "accel_spec", "joint_values", "run_metadata"]
+__all__ = ["ACCEL_TOPIC", "SHAFTS_TOPIC", "TRUTH_TOPIC", "JointValues", "accel_spec", "joint_values",
+           "run_metadata", "truth_spec"]
 
 ACCEL_TOPIC = "/pg_sim/accel"
 SHAFTS_TOPIC = "/pg_sim/shafts"
+TRUTH_TOPIC = "/pg_sim/truth"
 
 
 @dataclass(frozen=True)
@@ -51,21 +58,32 @@ def accel_spec(sim: Simulator, topic: str = ACCEL_TOPIC) -> StreamSpec:
                           f"{name}: {text}" for name, text in zip(sim.channel_names, sim.channel_descriptions)))
 
 
+def truth_spec(sim: Simulator, topic: str = TRUTH_TOPIC) -> StreamSpec:
+    """Stream description of the ground truth of a run of ``sim`` (:mod:`pg_sim_ros.ground_truth`)."""
+    return StreamSpec(topic=topic, columns=("time", *TRUTH_CHANNELS), units=("s", *TRUTH_UNITS),
+                      sample_rate=sim.sample_rate,
+                      description="ground truth per sample: nominal speeds and angles, reference (pitted) tooth in "
+                                  "mesh with the sun and the ring, pit lowering the mesh stiffness")
+
+
 def joint_values(sim: Simulator, chunk: SimulationChunk) -> JointValues:
     """Shaft angles, speeds and torques at the first sample of ``chunk``.
 
-    The sun torque is the speed-controlled motor's, ``T_in - (J / tau) (omega_s - Omega_s)``; the carrier torque
-    the constant balancing load (see :mod:`pg_sim_ros.model`).
+    The sun torque is the speed-controlled motor's, ``T_in + J alpha_s - (J / tau) (omega_s - Omega_s)`` with
+    ``Omega_s`` and ``alpha_s`` the nominal speed and acceleration; the carrier torque the constant balancing load
+    (see :mod:`pg_sim_ros.model`).
     """
     model = sim.model
     kin = model.kinematics
     sun_angle, carrier_angle, sun_speed, carrier_speed = (float(v) for v in chunk.shaft[0])
+    nominal_speed = float(chunk.nominal_shaft[0, 2])
     control = model.train_inertia / float(sim.config["operating.speed_control_time"])
-    sun_torque = float(sim.config["operating.input_torque"]) - control * (sun_speed - 2 * math.pi * kin.sun_hz)
+    sun_torque = float(sim.config["operating.input_torque"]) + model.train_inertia * float(
+        chunk.sun_acceleration[0]) - control * (sun_speed - nominal_speed)
     carrier_torque = float(model.force[model.coordinate_index("carrier", 2)] * model.params.carrier.base_radius)
     count = model.params.planet_count
     planet_angle = (-float(chunk.planet_rotation[0])) % (2 * math.pi)
-    planet_speed = -2 * math.pi * kin.planet_relative_hz
+    planet_speed = -nominal_speed * kin.planet_relative_hz / kin.sun_hz
     return JointValues(names=("sun", "carrier", *(f"planet{n + 1}" for n in range(count))),
                        positions=(sun_angle, carrier_angle, *(planet_angle,) * count),
                        velocities=(sun_speed, carrier_speed, *(planet_speed,) * count),
@@ -79,7 +97,8 @@ def run_metadata(sim: Simulator, **extra: Any) -> dict[str, str]:
     data = {
         "pg_sim_ros.version": __version__,
         "pg_sim_ros.config": sim.config.nested(),
-        "pg_sim_ros.solver": sim.describe(),
+        # without the table build's wall time: a recording depends on its configuration only
+        "pg_sim_ros.solver": {k: v for k, v in sim.describe().items() if k != "table_build_s"},
         "pg_sim_ros.kinematics": sim.model.kinematics.as_dict(),
         "pg_sim_ros.channels": dict(zip(sim.channel_names, sim.channel_descriptions)),
         **{f"pg_sim_ros.{k}": v for k, v in extra.items()},
