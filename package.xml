@@ -17,6 +17,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- rosbags and mcap have no rosdep key: pip install rosbags mcap mcap-ros2-support -->
 
   <test_depend>python3-pytest</test_depend>

@@ -442,7 +442,8 @@ def _sweep(args: argparse.Namespace) -> int:
         return 2
     spec = load_spec(args.spec)
     try:
-        result = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, fmt=args.format)
+        result = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler, fmt=args.format,
+                           progress=sys.stderr)
     except KeyboardInterrupt:
         print("pgsim sweep: interrupted; the finished cases are kept: run the same command again to complete "
               "the sweep", file=sys.stderr)

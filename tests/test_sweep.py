@@ -1,0 +1,255 @@
+"""``pgsim sweep``: spec checking and expansion, labelled recordings, resume after SIGKILL, failures, and
+byte-identical recordings with 1 worker, 2 workers and a local Dask cluster."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+
+from pg_sim_ros.bags import read_custom_data
+from pg_sim_ros.cli import main
+from pg_sim_ros.sweep import MANIFEST_CSV, MANIFEST_JSON, SweepError, run_sweep
+from pg_sim_ros.sweep_case import content_hash
+from pg_sim_ros.sweep_spec import NOISE_SEED_KEY, SpecError, load_spec, parse_spec
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+GRID_EXAMPLE = EXAMPLES / "sweep_grid.yaml"
+RANDOM_EXAMPLE = EXAMPLES / "sweep_random.yaml"
+SHORT = {"duration": 0.25, "settle": 0.05}    # s: keeps the file fast on two loaded cores
+ENV = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+def _grid_document() -> dict[str, Any]:
+    """The example's 2 x 2 x 2 grid with short cases."""
+    document: dict[str, Any] = yaml.safe_load(GRID_EXAMPLE.read_text())
+    return {**document, **SHORT}
+
+
+def _files(folder: Path) -> dict[str, bytes]:
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _rows(folder: Path) -> dict[str, dict[str, Any]]:
+    return {row["case"]: row for row in json.loads((folder / MANIFEST_JSON).read_text())["cases"]}
+
+
+def _wait_for(condition: Callable[[], bool], process: subprocess.Popen[bytes], what: str,
+              timeout: float = 120.0) -> None:
+    """Poll ``condition`` until it holds; fail (killing ``process``) if ``process`` exits or time runs out."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if process.poll() is not None or time.monotonic() > deadline:
+            process.kill()
+            pytest.fail(f"no {what}: process exited with {process.wait()} within {timeout:g} s")
+        time.sleep(0.02)
+
+
+def _mtimes(folder: Path) -> dict[str, int]:
+    return {p.relative_to(folder).as_posix(): p.stat().st_mtime_ns for p in [folder, *folder.rglob("*")]}
+
+
+@pytest.fixture(scope="module")
+def grid(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """The grid swept once with one worker: the reference of the other tests."""
+    out = tmp_path_factory.mktemp("sweep") / "grid"
+    result = run_sweep(parse_spec(_grid_document()), out, workers=1)
+    assert (result.cases, result.ran, result.failed) == (8, 8, 0)
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ spec
+def test_product_zip_and_grid_expand_in_order() -> None:
+    spec = parse_spec({"duration": 1, "axes": {"fault.r": {"from": 0.05, "to": 0.2, "num": 4},
+                                                "roughness.preset": ["A", "D"]}})
+    cases = spec.cases()
+    assert [c.case_id for c in cases[:2]] == ["case_0000", "case_0001"] and len(cases) == 8
+    np.testing.assert_allclose([c.overrides["fault.r"] for c in cases[::2]], [0.05, 0.1, 0.15, 0.2])
+    assert [c.overrides["roughness.preset"] for c in cases[:4]] == ["A", "D", "A", "D"]
+    zipped = parse_spec({"duration": 1, "combine": "zip",
+                         "axes": {"fault.r": [0.1, 0.2], "operating.sun_speed_rpm": [800, 1200]}}).cases()
+    assert [(c.overrides["fault.r"], c.overrides["operating.sun_speed_rpm"]) for c in zipped] == [
+        (0.1, 800.0), (0.2, 1200.0)]
+    assert len(load_spec(GRID_EXAMPLE).cases()) == 8 and len(load_spec(RANDOM_EXAMPLE).cases()) == 6
+
+
+def test_random_draws_follow_the_seed_and_the_key_only() -> None:
+    def draws(seed: int, extra: dict[str, Any]) -> list[float]:
+        spec = parse_spec({"duration": 1, "seed": seed, "combine": "zip",
+                           "axes": {"fault.r": {"dist": "uniform", "low": 0.05, "high": 0.2, "count": 5}, **extra}})
+        return [c.overrides["fault.r"] for c in spec.cases()]
+
+    first = draws(3, {})
+    assert first == draws(3, {}) and first != draws(4, {})
+    assert all(0.05 <= r <= 0.2 for r in first)
+    assert draws(3, {"fault.delta": {"dist": "normal", "mean": 0.4, "std": 0.05, "count": 5}}) == first
+    spec = parse_spec({"duration": 1, "seed": 1, "axes": {
+        "tvms.points_per_mesh": {"dist": "loguniform", "low": 16, "high": 128, "count": 3},
+        "roughness.preset": {"dist": "choice", "values": ["A", "B", "C", "D"], "count": 2}}})
+    assert all(isinstance(c.overrides["tvms.points_per_mesh"], int) for c in spec.cases())  # rounded
+    assert {c.overrides["roughness.preset"] for c in spec.cases()} <= {"A", "B", "C", "D"}
+
+
+def test_noise_seed_follows_the_case_values_not_their_position() -> None:
+    forward = parse_spec({"duration": 1, "seed": 5, "axes": {"fault.r": [0.1, 0.2]}}).cases()
+    backward = parse_spec({"duration": 1, "seed": 5, "axes": {"fault.r": [0.2, 0.1]}}).cases()
+    seeds = {c.overrides["fault.r"]: c.overrides[NOISE_SEED_KEY] for c in forward}
+    assert seeds == {c.overrides["fault.r"]: c.overrides[NOISE_SEED_KEY] for c in backward}
+    assert len(set(seeds.values())) == 2
+    other = parse_spec({"duration": 1, "seed": 6, "axes": {"fault.r": [0.1, 0.2]}}).cases()
+    assert other[0].overrides[NOISE_SEED_KEY] != forward[0].overrides[NOISE_SEED_KEY]
+    fixed = parse_spec({"duration": 1, "base": {"set": {NOISE_SEED_KEY: 9}}, "axes": {"fault.r": [0.1]}})
+    assert NOISE_SEED_KEY not in fixed.cases()[0].overrides and fixed.base[NOISE_SEED_KEY] == 9
+
+
+@pytest.mark.parametrize("document, key, words", [
+    ({"duration": 1, "axes": {"fault.r": [0.1]}, "workers": 2}, "spec.workers", "unknown entry 'workers'"),
+    ({"axes": {"fault.r": [0.1]}}, "duration", "missing"),
+    ({"duration": 0, "axes": {"fault.r": [0.1]}}, "duration", "must be > 0"),
+    ({"duration": 1, "axes": {"fault.radius": [0.1]}}, "axes.fault.radius", "did you mean fault.r"),
+    ({"duration": 1, "axes": {}}, "axes", "at least one"),
+    ({"duration": 1, "axes": {"fault.r": 0.1}}, "axes.fault.r", "expected a non-empty list"),
+    ({"duration": 1, "axes": {"fault.r": {"from": 0.1, "to": 0.2}}}, "axes.fault.r", "needs from, to and num"),
+    ({"duration": 1, "axes": {"fault.r": {"from": 0.1, "to": 0.2, "num": 0}}}, "axes.fault.r.num", ">= 1"),
+    ({"duration": 1, "axes": {"fault.r": [0.1, 1.5]}}, "axes.fault.r", "fault.r = 1.5 is out of range"),
+    ({"duration": 1, "axes": {"fault.r": {"dist": "beta", "count": 2}}}, "axes.fault.r.dist", "one of uniform"),
+    ({"duration": 1, "axes": {"fault.r": {"dist": "uniform", "low": 0.1, "count": 2}}}, "axes.fault.r",
+     "missing high"),
+    ({"duration": 1, "axes": {"fault.r": {"dist": "uniform", "low": 0.2, "high": 0.1, "count": 2}}},
+     "axes.fault.r", "low = 0.2 must be < high = 0.1"),
+    ({"duration": 1, "combine": "cross", "axes": {"fault.r": [0.1]}}, "combine", "product"),
+    ({"duration": 1, "combine": "zip", "axes": {"fault.r": [0.1, 0.2], "roughness.preset": ["A", "B", "C"]}},
+     "combine", "fault.r 2, roughness.preset 3"),
+    ({"duration": 1, "base": {"set": {"fault.r": 0.1}}, "axes": {"fault.r": [0.2]}}, "axes.fault.r",
+     "also given in base.set"),
+])
+def test_spec_errors_name_the_entry_and_the_rule(document: dict[str, Any], key: str, words: str) -> None:
+    with pytest.raises(SpecError, match=words) as info:
+        parse_spec(document)
+    assert info.value.key == key
+
+
+def test_bad_spec_exits_2_with_the_message(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = tmp_path / "bad.yaml"
+    spec.write_text("duration: 1\naxes:\n  fault.radius: [0.1]\n")
+    assert main(["sweep", str(spec), "--out", str(tmp_path / "out")]) == 2
+    assert "did you mean fault.r" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------------------------------------ runs
+def test_grid_gives_8_recordings_labelled_as_their_metadata(grid: Path) -> None:
+    rows = _rows(grid)
+    assert sorted(p.name for p in (grid / "cases").iterdir()) == [f"case_{i:04d}" for i in range(8)]
+    with (grid / MANIFEST_CSV).open() as stream:
+        table = {row["case"]: row for row in csv.DictReader(stream)}
+    assert sorted(table) == sorted(rows)
+    settings = set()
+    for case, row in rows.items():
+        bag = grid / row["path"]
+        meta = read_custom_data(bag)
+        config = json.loads(meta["pg_sim_ros.config"])
+        assert row["status"] == "ok" and row["sha256"] == content_hash(bag)
+        assert row["kinematics"] == json.loads(meta["pg_sim_ros.kinematics"])
+        assert row["label"] == ("healthy" if config["fault"]["type"] == "none" else "pit")
+        assert row["severity"] == {k: config["fault"][k] for k in ("r", "delta", "planet", "flank")}
+        assert config["sensors"]["noise_seed"] == row["parameters"][NOISE_SEED_KEY] == row["config"][NOISE_SEED_KEY]
+        settings.add((config["fault"]["r"], config["roughness"]["preset"], config["operating"]["sun_speed_rpm"]))
+        assert set(row["indicators"]) == {"planet1_radial", "planet1_tangential", "housing1"}
+        assert row["indicators"]["planet1_radial"]["rms"] > 0.0
+        assert float(table[case]["kinematics.mesh_hz"]) == row["kinematics"]["mesh_hz"]
+        assert table[case]["label"] == row["label"] and table[case]["sha256"] == row["sha256"]
+    assert len(settings) == 8
+    assert not (grid / ".partial").exists()
+
+
+def test_rerun_changes_nothing(grid: Path) -> None:
+    before = _mtimes(grid)
+    result = run_sweep(parse_spec(_grid_document()), grid, workers=1)
+    assert (result.skipped, result.ran, result.failed) == (8, 0, 0)
+    assert _mtimes(grid) == before
+
+
+def test_another_spec_in_the_same_folder_is_refused(grid: Path) -> None:
+    with pytest.raises(SweepError, match="another spec or format"):
+        run_sweep(parse_spec({**_grid_document(), "duration": 0.3}), grid)
+    with pytest.raises(SweepError, match="another spec or format"):
+        run_sweep(parse_spec(_grid_document()), grid, fmt="npz")
+
+
+def test_two_workers_write_the_same_bytes(grid: Path, tmp_path: Path) -> None:
+    result = run_sweep(parse_spec(_grid_document()), tmp_path / "two", workers=2)
+    assert (result.ran, result.failed) == (8, 0)
+    assert _files(tmp_path / "two" / "cases") == _files(grid / "cases")
+
+
+def test_killed_sweep_resumes_to_the_same_hashes(grid: Path, tmp_path: Path) -> None:
+    spec_file = tmp_path / "grid.yaml"
+    spec_file.write_text(yaml.safe_dump(_grid_document(), sort_keys=False))   # the axes in order
+    out = tmp_path / "killed"
+    sweep = subprocess.Popen([sys.executable, "-m", "pg_sim_ros.cli", "sweep", str(spec_file), "--out", str(out),
+                              "--workers", "1"], env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    _wait_for(lambda: (out / MANIFEST_JSON).exists() and bool(_rows(out)), sweep, "a first complete case")
+    sweep.send_signal(signal.SIGKILL)                 # the sweep only: its worker dies with it
+    sweep.wait(timeout=30)
+    done = set(_rows(out))
+    assert 1 <= len(done) < 8, "the sweep finished before it was killed"
+    result = run_sweep(parse_spec(_grid_document()), out, workers=1)
+    assert (result.skipped, result.ran, result.failed) == (len(done), 8 - len(done), 0)
+    assert {c: r["sha256"] for c, r in _rows(out).items()} == {c: r["sha256"] for c, r in _rows(grid).items()}
+    assert _files(out / "cases") == _files(grid / "cases")
+    assert not (out / ".partial").exists()
+
+
+def test_a_failing_case_is_recorded_and_the_others_complete(tmp_path: Path,
+                                                            capsys: pytest.CaptureFixture[str]) -> None:
+    spec = tmp_path / "planets.yaml"
+    spec.write_text(yaml.safe_dump({**SHORT, "axes": {"fault.planet": [1, 4, 2]}}))   # the paper set has 3
+    out = tmp_path / "planets"
+    assert main(["sweep", str(spec), "--out", str(out), "--workers", "2", "--format", "npz"]) == 1
+    assert "1 failed" in capsys.readouterr().out
+    rows = _rows(out)
+    assert [rows[c]["status"] for c in sorted(rows)] == ["ok", "failed", "ok"]
+    assert "fault.planet = 4 must be 1 ... gears.planet_count = 3" in rows["case_0001"]["error"]
+    assert rows["case_0002"]["severity"]["planet"] == 2 and (out / rows["case_0002"]["path"]).is_file()
+    assert sorted(p.name for p in (out / "cases").iterdir()) == ["case_0000.npz", "case_0002.npz"]
+    with np.load(out / "cases" / "case_0000.npz") as archive:
+        assert json.loads(str(archive["kinematics_json"])) == rows["case_0000"]["kinematics"]
+
+
+def test_local_dask_cluster_writes_the_same_bytes(grid: Path, tmp_path: Path) -> None:
+    pytest.importorskip("distributed", reason="Dask distributed not installed: pip install .[distributed]")
+    address_file = tmp_path / "scheduler.json"
+    logs = [(tmp_path / f"{name}.log").open("w") for name in ("scheduler", "worker")]
+    scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
+                                  "--port", "0", "--no-dashboard", "--scheduler-file", str(address_file)],
+                                 env=ENV, stdout=logs[0], stderr=subprocess.STDOUT)
+    worker = None
+    try:
+        _wait_for(address_file.exists, scheduler, "the Dask scheduler's address file")
+        address = json.loads(address_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address, "--nworkers", "1",
+                                   "--nthreads", "1", "--no-dashboard", "--host", "127.0.0.1"],
+                                  env=ENV, stdout=logs[1], stderr=subprocess.STDOUT)
+        result = run_sweep(parse_spec(_grid_document()), tmp_path / "dask", scheduler=address)
+        assert (result.ran, result.failed) == (8, 0), _rows(tmp_path / "dask")
+        assert _files(tmp_path / "dask" / "cases") == _files(grid / "cases")
+    finally:
+        for process in (worker, scheduler):
+            if process is not None:
+                process.terminate()
+                process.wait(timeout=30)
+        for log in logs:
+            log.close()
