@@ -246,11 +246,14 @@ class _Setup:
                    shaft_idx=shaft_idx, sun_acceleration=sun_acceleration)
 
     def filters_like(self, other: _Setup) -> bool:
-        """Whether the anti-alias filter states of ``other`` mean the same here (same primitives and filter)."""
+        """Whether the anti-alias filter states of ``other`` mean the same here (same primitives and filter).
+
+        The states are those of the continuous-time filter, so a new internal step (another number of RK4 steps
+        per sample, e.g. at a new speed) keeps them."""
         mine, theirs = self.system, other.system
         return (self.size == other.size and np.array_equal(mine.prim_acc, theirs.prim_acc)
                 and np.array_equal(mine.prim_force, theirs.prim_force) and np.array_equal(mine.f_w0, theirs.f_w0)
-                and self.step == other.step)
+                and np.array_equal(mine.f_iq, theirs.f_iq))
 
     @property
     def observables(self) -> int:
@@ -725,9 +728,9 @@ class Simulator:
 
         The ramp is a staircase of :meth:`update` steps every ``interval`` samples (20 ms at 12.8 kHz by
         default), each step a speed or load step of the model; the inertia torque of the train's acceleration
-        itself is not modelled. The target configuration is validated first, so an invalid ramp changes
-        nothing. Load steps rebuild the load-dependent TVMS tables, which makes load ramps slow (about 0.1 s of
-        computation per step).
+        itself is not modelled (:meth:`follow_speed` changes the speed smoothly, with the inertia torque). The
+        target configuration is validated first, so an invalid ramp changes nothing. Load steps rebuild the
+        load-dependent TVMS tables, which makes load ramps slow (about 0.1 s of computation per step).
 
         Returns
         -------
@@ -752,7 +755,7 @@ class Simulator:
                            integers={k for k in changes if isinstance(target[k], int)})
         return target
 
-    def follow_speed(self, times: Sequence[float], speeds_rpm: Sequence[float], *, interval: int = 256) -> None:
+    def follow_speed(self, times: Sequence[float], speeds_rpm: Sequence[float], *, interval: int = 512) -> None:
         """Let the sun speed follow a piecewise-linear schedule from the current sample on.
 
         The speed is linear in time between breakpoints, steps where two breakpoints share a time and, from the
@@ -769,7 +772,9 @@ class Simulator:
         speeds_rpm : sequence of float
             Sun speed at each breakpoint (r/min), each allowed for ``operating.sun_speed_rpm``.
         interval : int
-            Samples between refreshes of the speed-dependent terms (>= 1; 256 = 20 ms at 12.8 kHz).
+            Samples between refreshes of the speed-dependent terms (>= 1; 512 = 40 ms at 12.8 kHz). A refresh
+            costs about 1 ms (RK4 takes about 0.24 s per simulated second of the paper set): every 512 samples
+            adds about 10 % to the run, every 256 samples 20 %, every 64 samples 85 %.
 
         Raises
         ------

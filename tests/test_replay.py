@@ -49,12 +49,12 @@ def test_playback_reads_the_selected_topics_in_log_time_order(bag: Path) -> None
     with Reader(bag) as reader:
         recorded = [(t, c.topic, bytes(raw)) for c, t, raw in reader.messages() if c.topic == "/pg_sim/accel"]
     assert messages == recorded  # raw CDR, byte for byte
-    assert list(BagPlayback(bag).topics) == ["/pg_sim/accel", "/pg_sim/shafts"]
+    assert list(BagPlayback(bag).topics) == ["/pg_sim/accel", "/pg_sim/truth", "/pg_sim/shafts"]
 
 
 def test_loop_timeline_keeps_the_cadence_across_passes(bag: Path) -> None:
     timeline = LoopTimeline()
-    stamps = [stamp for stamp, _, _ in BagPlayback(bag).messages()]  # accel and shafts share each stamp
+    stamps = [stamp for stamp, _, _ in BagPlayback(bag).messages()]  # accel, truth and shafts share each stamp
     first = [timeline.offset(s) for s in stamps]
     timeline.next_pass()
     second = [timeline.offset(s) for s in stamps]
@@ -64,7 +64,7 @@ def test_loop_timeline_keeps_the_cadence_across_passes(bag: Path) -> None:
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
-    ({"topics": ["/nope"]}, "it records ['/pg_sim/accel', '/pg_sim/shafts']"),
+    ({"topics": ["/nope"]}, "it records ['/pg_sim/accel', '/pg_sim/shafts', '/pg_sim/truth']"),
     ({"topics": ["/pg_sim/accel"], "remap": {"/pg_sim/shafts": "/x"}}, "not among the replayed topics"),
     ({"remap": {"/pg_sim/accel": "/pg_sim/shafts"}}, "published on one name"),
 ])
