@@ -387,8 +387,7 @@ def _lin_parker_type(mode_type: str) -> str:
 
 def _simulate(args: argparse.Namespace) -> int:
     from .profiles import OperatingProfile, load_profile
-    from .simulate import progress_stream, simulate
-    from .solver import Simulator
+    from .simulate import progress_stream, settled_simulator, simulate
 
     if args.out is None and args.npz is None:
         print("pgsim simulate: error: give --out DIR (rosbag2 MCAP directory) and/or --npz FILE", file=sys.stderr)
@@ -401,17 +400,9 @@ def _simulate(args: argparse.Namespace) -> int:
         print("pgsim simulate: error: give --duration S, or a --profile or --speed-trace that sets it",
               file=sys.stderr)
         return 2
-    profile = load_profile(args.profile) if args.profile else (
-        OperatingProfile.from_trace(args.speed_trace) if args.speed_trace else None)
-    config = _resolve(args)
-    if profile is not None:
-        profile.validate(config)
-        config = config.updated(profile.start_values())  # settle at the profile's start
-    sim = Simulator(config)
-    if args.settle < 0:
-        print(f"pgsim simulate: error: --settle = {args.settle:g} s must be >= 0", file=sys.stderr)
-        return 2
-    sim.advance(round(args.settle * sim.sample_rate))  # start-up transient, not recorded
+    profile = load_profile(args.profile, args.duration) if args.profile else (
+        OperatingProfile.from_trace(args.speed_trace, args.duration) if args.speed_trace else None)
+    sim = settled_simulator(_resolve(args), args.settle, profile)  # start-up transient, not recorded
     summary = simulate(sim, args.duration, profile=profile, bag=args.out, npz=args.npz, batch=args.batch,
                        progress=None if args.json else progress_stream())
     if args.json:

@@ -234,8 +234,12 @@ class OperatingProfile:
             raise _error(self.source, f"load_step_s = {self.load_step!r} s must be > 0")
 
     @classmethod
-    def from_spec(cls, spec: Mapping[str, Any], *, source: str = "spec", base: str | Path = ".") -> OperatingProfile:
+    def from_spec(cls, spec: Mapping[str, Any], *, source: str = "spec", base: str | Path = ".",
+                  duration: float | None = None) -> OperatingProfile:
         """Build a profile from its spec (module docstring); relative CSV paths are relative to ``base``.
+
+        Without ``duration_s`` in the spec the profile lasts ``duration`` (s) if given, else until its last
+        breakpoint.
 
         Raises
         ------
@@ -253,7 +257,11 @@ class OperatingProfile:
         torque = None if spec.get("torque_Nm") is None else _signal(spec["torque_Nm"], "torque_Nm",
                                                                    f"{source} torque_Nm", Path(base))
         ends = [speed.end] + ([torque.end] if torque is not None else [])
-        duration = _number(spec.get("duration_s", max(ends)), "duration_s", source)
+        if "duration_s" not in spec and duration is None and max(ends) <= 0.0:
+            raise _error(source, "duration_s is required for a profile without breakpoints after t = 0 (or give "
+                                 "the run's duration)")
+        duration = _number(spec.get("duration_s", max(ends) if duration is None else duration), "duration_s",
+                           source)
         return cls(speed=speed, torque=torque, duration=duration,
                    load_step=_number(spec.get("load_step_s", 0.1), "load_step_s", source), source=source)
 
@@ -355,8 +363,9 @@ def read_trace(path: str | Path) -> dict[str, NDArray[np.float64]]:
     return {name: array[:, i].copy() for i, name in enumerate(columns)}
 
 
-def load_profile(path: str | Path) -> OperatingProfile:
-    """Read a profile spec from a YAML file (module docstring).
+def load_profile(path: str | Path, duration: float | None = None) -> OperatingProfile:
+    """Read a profile spec from a YAML file (module docstring); ``duration`` (s) as in
+    :meth:`OperatingProfile.from_spec`.
 
     Raises
     ------
@@ -370,7 +379,7 @@ def load_profile(path: str | Path) -> OperatingProfile:
         raise _error(str(path), f"cannot read the file ({exc.strerror})") from None
     except yaml.YAMLError as exc:
         raise _error(str(path), f"not valid YAML ({exc})") from None
-    return OperatingProfile.from_spec(spec, source=str(path), base=path.parent)
+    return OperatingProfile.from_spec(spec, source=str(path), base=path.parent, duration=duration)
 
 
 class ProfileDriver:

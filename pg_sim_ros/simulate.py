@@ -24,12 +24,15 @@ from typing import Any, TextIO
 import numpy as np
 
 from .bags import ArrayStreamBagWriter
+from .config import Config
+from .errors import ConfigError
 from .ground_truth import TRUTH_CHANNELS, GroundTruth
+from .model import DynamicModel
 from .profiles import OperatingProfile, ProfileDriver
 from .solver import SHAFT_CHANNELS, SimulationChunk, Simulator
 from .streams import ACCEL_TOPIC, SHAFTS_TOPIC, TRUTH_TOPIC, accel_spec, joint_values, run_metadata, truth_spec
 
-__all__ = ["RunSummary", "progress_stream", "simulate"]
+__all__ = ["RunSummary", "progress_stream", "settled_simulator", "simulate"]
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,37 @@ class RunSummary:
         return {"samples": self.samples, "simulated_s": self.simulated_s, "wall_s": round(self.wall_s, 3),
                 "real_time_factor": round(self.real_time_factor, 2), "bag": self.bag, "npz": self.npz,
                 "solver": self.solver}
+
+
+def settled_simulator(config: Config, settle: float, profile: OperatingProfile | None = None, *,
+                      model: DynamicModel | None = None) -> Simulator:
+    """A simulator of ``config`` past its start-up transient: at the profile's start values (if any), advanced by
+    ``settle`` seconds that are not recorded (the state starts at the static equilibrium, PHYSICS.md 3).
+
+    Parameters
+    ----------
+    config : Config
+        The run's configuration.
+    settle : float
+        Time to simulate first (s), >= 0.
+    profile : OperatingProfile, optional
+        Checked against ``config`` (every speed and torque within the schema's rules) and its t = 0 values set.
+    model : DynamicModel, optional
+        A model already built from the configuration in force (saves the TVMS computation).
+
+    Raises
+    ------
+    ConfigError
+        On a negative ``settle`` or a profile value outside the schema's rules.
+    """
+    if not settle >= 0.0:
+        raise ConfigError("settle", f"--settle = {settle!r} s must be >= 0")
+    if profile is not None:
+        profile.validate(config)
+        config = config.updated(profile.start_values())
+    sim = Simulator(config, model)
+    sim.advance(round(settle * sim.sample_rate))
+    return sim
 
 
 def simulate(sim: Simulator, duration: float | None = None, *, profile: OperatingProfile | None = None,

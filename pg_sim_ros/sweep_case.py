@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from .config import Config
+from .profiles import OperatingProfile
 from .sweep_spec import json_ready
 
 __all__ = ["CASES_DIR", "INDICATORS", "PARTIAL_DIR", "CaseTask", "Format", "content_hash", "failed_row",
@@ -57,6 +58,8 @@ class CaseTask:
         The sweep directory (absolute; with Dask the same path on every worker: a shared filesystem).
     batch : int
         Samples per bag message.
+    profile : OperatingProfile, optional
+        Speed and load over the recorded time (the settle runs at its start values).
     """
 
     case_id: str
@@ -67,6 +70,7 @@ class CaseTask:
     fmt: Format
     out: str
     batch: int = 256
+    profile: OperatingProfile | None = None
 
 
 @dataclass
@@ -163,23 +167,22 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
     from pg_analysis.readers import read_any
 
     from .model import DynamicModel
-    from .simulate import simulate
-    from .solver import Simulator
+    from .simulate import settled_simulator, simulate
 
     config = task.base.updated(task.overrides)
     row.config = dict(config)
     row.label, row.severity = health_label(config)
+    start = config if task.profile is None else config.updated(task.profile.start_values())
     with _timed(row, "model_s"):      # mesh stiffness (TVMS) tables and the dynamic model
-        model = DynamicModel.from_values(config)
+        model = DynamicModel.from_values(start)
     row.kinematics = model.kinematics.as_dict()
-    sim = Simulator(config, model)
-    with _timed(row, "settle_s"):
-        sim.advance(round(task.settle * sim.sample_rate))   # start-up transient, not recorded
+    with _timed(row, "settle_s"):     # start-up transient, not recorded
+        sim = settled_simulator(config, task.settle, task.profile, model=model)
     scratch.mkdir(parents=True)
     name = output_name(task.case_id, task.fmt)
     written = scratch / name
     with _timed(row, "record_s"):     # integration and writing
-        simulate(sim, task.duration, bag=written if task.fmt == "bag" else None,
+        simulate(sim, task.duration, profile=task.profile, bag=written if task.fmt == "bag" else None,
                  npz=written if task.fmt == "npz" else None, batch=task.batch)
     row.timing["tables_s"] = float(sim.describe()["table_build_s"])   # part of settle_s and record_s
     with _timed(row, "analysis_s"):

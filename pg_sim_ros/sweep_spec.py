@@ -11,6 +11,7 @@ values to sweep::
     settle: 0.5                    # simulated first and not recorded (s), >= 0 (default 0)
     seed: 7                        # sweep seed (default 0): random draws and noise seeds
     combine: product               # product (every combination) or zip (the i-th value of every axis)
+    profile: runup.yaml            # optional: a speed/load profile (file relative to the spec, or inline)
     axes:
       fault.r: [0.05, 0.2]                                    # a list
       operating.sun_speed_rpm: {from: 800, to: 1200, num: 2}  # a grid: inclusive linspace
@@ -23,6 +24,10 @@ key, so one axis's draws do not change when other axes do. Draws of an integer p
 Every value is checked against its parameter's rule when the spec is read (a :class:`SpecError` names the axis,
 the value and the rule); rules across parameters (a pit that must fit its tooth, a planet index within the
 planet count) are checked per case, and a case that breaks one fails in the manifest while the others run.
+
+With a ``profile`` (:mod:`pg_sim_ros.profiles`) every case follows it from its first recorded sample (the settle
+runs at the profile's start values), so the profile's signals cannot also be axes: the speed always, the input
+torque when the profile sets one.
 
 Unless the spec sets ``sensors.noise_seed`` (in ``base.set`` or as an axis), each case's noise seed is derived
 from the sweep seed and the case's values (a SHA-256 of both), so a case's recording depends on nothing else:
@@ -46,12 +51,13 @@ import yaml
 
 from .config import SCHEMA, Config, Parameter, resolve_config
 from .errors import ConfigError
+from .profiles import SPEED_KEY, TORQUE_KEY, OperatingProfile, load_profile
 
 __all__ = ["Case", "Combine", "NOISE_SEED_KEY", "SpecError", "SweepSpec", "json_ready", "load_spec", "parse_spec"]
 
 Combine = Literal["product", "zip"]
 NOISE_SEED_KEY = "sensors.noise_seed"
-_TOP = ("base", "duration", "settle", "seed", "combine", "axes")
+_TOP = ("base", "duration", "settle", "seed", "combine", "profile", "axes")
 _BASE = ("preset", "config", "set")
 _GRID = ("from", "to", "num")
 #: the parameters of each distribution, besides ``dist`` and ``count``
@@ -94,6 +100,7 @@ class SweepSpec:
     seed: int
     combine: Combine
     axes: dict[str, tuple[Any, ...]]
+    profile: OperatingProfile | None = None
 
     def cases(self) -> list[Case]:
         """The cases: the product of the axes (first axis slowest) or their zip, each with its noise seed."""
@@ -117,6 +124,7 @@ class SweepSpec:
         """The spec in JSON-ready form, with every axis expanded to its values (random draws included)."""
         return {"base": {"preset": self.preset, "config": list(self.config_files), "set": json_ready(self.fixed)},
                 "duration": self.duration, "settle": self.settle, "seed": self.seed, "combine": self.combine,
+                "profile": None if self.profile is None else self.profile.as_dict(),
                 "axes": {key: json_ready(list(values)) for key, values in self.axes.items()}}
 
 
@@ -207,8 +215,31 @@ def parse_spec(document: Any, *, base_dir: str | Path = ".") -> SweepSpec:
     if combine == "zip" and len({len(v) for v in axes.values()}) > 1:
         lengths = ", ".join(f"{k} {len(v)}" for k, v in axes.items())
         raise SpecError("combine", f"combine: zip needs axes of one length; got {lengths}")
-    return SweepSpec(base=resolve_config(preset, files, fixed), preset=preset, config_files=tuple(files),
-                     fixed=fixed, duration=duration, settle=settle, seed=seed, combine=combine, axes=axes)
+    base_config = resolve_config(preset, files, fixed)
+    profile = _profile(top.get("profile"), base_dir, axes, base_config, duration)
+    return SweepSpec(base=base_config, preset=preset, config_files=tuple(files), fixed=fixed, duration=duration,
+                     settle=settle, seed=seed, combine=combine, axes=axes, profile=profile)
+
+
+def _profile(entry: Any, base_dir: str | Path, axes: Mapping[str, Any], base: Config,
+             duration: float) -> OperatingProfile | None:
+    """The spec's ``profile`` (a file name or an inline profile spec; lasting the case ``duration`` unless it
+    says otherwise), checked against the axes and the base."""
+    if entry is None:
+        return None
+    if isinstance(entry, str):
+        profile = load_profile(Path(base_dir) / entry, duration)
+    elif isinstance(entry, Mapping):
+        profile = OperatingProfile.from_spec(entry, source="profile", base=base_dir, duration=duration)
+    else:
+        raise SpecError("profile", f"profile = {entry!r}: expected a profile file name or an inline profile spec")
+    driven = [SPEED_KEY] + ([TORQUE_KEY] if profile.torque is not None else [])
+    for key in driven:
+        if key in axes:
+            raise SpecError(f"axes.{key}", f"axes.{key}: the profile drives {key}; sweep it in the profile or "
+                                           "drop the profile")
+    profile.validate(base)
+    return profile
 
 
 def _mapping(name: str, value: Any, allowed: tuple[str, ...] | None) -> dict[str, Any]:

@@ -71,6 +71,9 @@ def test_every_signal_kind_gives_its_breakpoints(tmp_path: Path) -> None:
                                                               "operating.input_torque": 20.0}
     assert load_profile(EXAMPLES / "profile_steps.yaml").speed.at(2.5) == 1000.0
     assert OperatingProfile.from_trace(EXAMPLES / "speed_trace.csv").duration == pytest.approx(3.0)
+    # a constant profile lasts the run it is given to, unless it says otherwise
+    assert OperatingProfile.from_spec({"speed_rpm": 900}, duration=2.5).duration == 2.5
+    assert OperatingProfile.from_spec({"speed_rpm": 900, "duration_s": 1.0}, duration=2.5).duration == 1.0
 
 
 @pytest.mark.parametrize(("spec", "message"), [
@@ -81,7 +84,8 @@ def test_every_signal_kind_gives_its_breakpoints(tmp_path: Path) -> None:
     ({"speed_rpm": {"ramps": [[0.5, 500], [2, 600]]}}, "the first time is 0.5 s; it must be 0"),
     ({"speed_rpm": {"run_up": {"from": 900, "to": 500, "ramp_s": 2}}}, "a run_up rises"),
     ({"speed_rpm": {"run_up": {"from": 500, "to": 900}}}, "needs from, to and ramp_s"),
-    ({"speed_rpm": 800}, r"duration_s = 0.0 s must be > 0"),
+    ({"speed_rpm": 800}, r"duration_s is required for a profile without breakpoints after t = 0"),
+    ({"speed_rpm": 800, "duration_s": 0}, r"duration_s = 0.0 s must be > 0"),
     ({"speed_rpm": 800, "duration_s": "2 s"}, "duration_s = '2 s' must be a number"),
 ])
 def test_bad_specs_are_rejected_naming_the_key_and_value(spec: dict, message: str) -> None:

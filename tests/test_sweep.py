@@ -253,3 +253,41 @@ def test_local_dask_cluster_writes_the_same_bytes(grid: Path, tmp_path: Path) ->
                 process.wait(timeout=30)
         for log in logs:
             log.close()
+
+
+# ------------------------------------------------------------------------------------------------ profiles
+RUN_UP = {"speed_rpm": {"run_up": {"from": 800, "to": 1000, "start_s": 0.05, "ramp_s": 0.15}}}
+
+
+def test_a_profile_drives_every_case_and_its_truth_is_recorded(tmp_path: Path) -> None:
+    spec = parse_spec({"duration": 0.3, "settle": 0.05, "profile": RUN_UP, "axes": {"fault.r": [0.05, 0.2]}})
+    result = run_sweep(spec, tmp_path / "runup", workers=1)
+    assert (result.cases, result.ran, result.failed) == (2, 2, 0)
+    rows = _rows(tmp_path / "runup")
+    for row in rows.values():
+        meta = read_custom_data(tmp_path / "runup" / row["path"])
+        profile = json.loads(meta["pg_sim_ros.profile"])
+        assert profile == json.loads(json.dumps(spec.profile.as_dict()))
+        events = json.loads(meta["pg_sim_ros.ground_truth"])
+        assert events, "ground-truth events recorded"
+    from pg_sim_ros.bags import read_array_streams
+
+    bag = tmp_path / "runup" / rows["case_0000"]["path"]
+    truth = read_array_streams(bag, topics=["/pg_sim/truth"])["/pg_sim/truth"]
+    mesh_hz = truth.data[:, truth.spec.columns.index("mesh_hz")]
+    # 800 -> 1000 r/min: f_m = 72 * (18 / 90) * rpm / 60 = 192 -> 240 Hz, ramping between 0.05 and 0.2 s
+    assert mesh_hz[0] == pytest.approx(192.0, rel=1e-9) and mesh_hz[-1] == pytest.approx(240.0, rel=1e-9)
+    assert np.all(np.diff(mesh_hz) >= 0.0) and np.ptp(mesh_hz) == pytest.approx(48.0, rel=1e-9)
+    # the profile's own description is part of the sweep's identity: another profile is another sweep
+    other = parse_spec({"duration": 0.3, "settle": 0.05, "profile": {"speed_rpm": 900},
+                        "axes": {"fault.r": [0.05, 0.2]}})
+    with pytest.raises(SweepError):
+        run_sweep(other, tmp_path / "runup", workers=1)
+
+
+def test_a_profile_and_a_speed_axis_are_refused() -> None:
+    with pytest.raises(SpecError, match="the profile drives operating.sun_speed_rpm") as info:
+        parse_spec({"duration": 1, "profile": RUN_UP, "axes": {"operating.sun_speed_rpm": [800, 900]}})
+    assert info.value.key == "axes.operating.sun_speed_rpm"
+    with pytest.raises(SpecError, match="profile = 3"):
+        parse_spec({"duration": 1, "profile": 3, "axes": {"fault.r": [0.1]}})
