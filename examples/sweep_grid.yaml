@@ -5,7 +5,7 @@
 base:
   preset: paper
 duration: 1.0          # s recorded per case
-settle: 0.2            # s simulated first and dropped (start-up transient)
+settle: 0.5            # s simulated first and dropped (the start-up transient lasts about 0.3 s)
 seed: 1
 combine: product
 axes:
