@@ -5,7 +5,7 @@ base:
   set:
     sensors.housing_angles_deg: [0.0, 90.0]
 duration: 1.0
-settle: 0.2
+settle: 0.5            # s simulated first and dropped (the start-up transient lasts about 0.3 s)
 seed: 2024
 combine: zip
 axes:
