@@ -75,6 +75,14 @@ class GroundTruth:
     """
 
     def __init__(self, model: DynamicModel) -> None:
+        self.follow(model)
+        self._fault: tuple[float, float] | None = None
+        self._last: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None  # t, wrapped, unwrapped
+        self._events: dict[str, dict[int, list[float]]] = {name: {} for name in EVENTS}
+
+    def follow(self, model: DynamicModel) -> None:
+        """Take the gear set and fault of ``model`` from the next :meth:`add` on (a live run whose parameters
+        changed); the angles stay continuous and the events found so far are kept."""
         values = model.values
         self._planet = int(values["fault.planet"]) - 1
         self._flank = str(values["fault.flank"])
@@ -82,9 +90,6 @@ class GroundTruth:
         kin = model.kinematics
         self._mesh_ratio = kin.mesh_hz / kin.sun_hz
         self._engagement = {mesh: model.geometry.engagement(mesh, self._planet) for mesh in ("sun", "ring")}
-        self._fault: tuple[float, float] | None = None
-        self._last: tuple[float, NDArray[np.float64], NDArray[np.float64]] | None = None  # t, wrapped, unwrapped
-        self._events: dict[str, dict[int, list[float]]] = {name: {} for name in EVENTS}
 
     def add(self, chunk: SimulationChunk, tables: MeshStiffnessTables) -> NDArray[np.float64]:
         """The truth of the samples of ``chunk``, the run's next ones, simulated with the TVMS ``tables``.

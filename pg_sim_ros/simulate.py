@@ -136,7 +136,7 @@ def simulate(sim: Simulator, duration: float | None = None, *, profile: Operatin
     driver = ProfileDriver(sim, profile) if profile is not None else None
     truth = GroundTruth(sim.model)
     extra = {} if profile is None else {"profile": profile.as_dict()}
-    writer = ArrayStreamBagWriter(bag, [accel_spec(sim), truth_spec(sim)], joint_state_topics=[SHAFTS_TOPIC],
+    writer = ArrayStreamBagWriter(bag, [accel_spec(sim), truth_spec(sim.sample_rate)], joint_state_topics=[SHAFTS_TOPIC],
                                   custom_data=run_metadata(sim, **extra)) if bag is not None else None
     try:
         done = 0

@@ -58,10 +58,10 @@ def accel_spec(sim: Simulator, topic: str = ACCEL_TOPIC) -> StreamSpec:
                           f"{name}: {text}" for name, text in zip(sim.channel_names, sim.channel_descriptions)))
 
 
-def truth_spec(sim: Simulator, topic: str = TRUTH_TOPIC) -> StreamSpec:
-    """Stream description of the ground truth of a run of ``sim`` (:mod:`pg_sim_ros.ground_truth`)."""
+def truth_spec(sample_rate: float, topic: str = TRUTH_TOPIC) -> StreamSpec:
+    """Stream description of the ground truth of a run at ``sample_rate`` (Hz) (:mod:`pg_sim_ros.ground_truth`)."""
     return StreamSpec(topic=topic, columns=("time", *TRUTH_CHANNELS), units=("s", *TRUTH_UNITS),
-                      sample_rate=sim.sample_rate,
+                      sample_rate=sample_rate,
                       description="ground truth per sample: nominal speeds and angles, reference (pitted) tooth in "
                                   "mesh with the sun and the ring, pit lowering the mesh stiffness")
 

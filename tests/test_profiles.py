@@ -345,3 +345,22 @@ def test_cli_records_a_speed_trace_and_rejects_a_bad_profile(tmp_path: Path, cap
     assert "operating.sun_speed_rpm = 50000 r/min is out of range" in capsys.readouterr().err
     assert main(["simulate", "--out", str(tmp_path / "never")]) == 2
     assert "--duration" in capsys.readouterr().err and not (tmp_path / "never").exists()
+
+
+def test_ground_truth_follows_a_live_parameter_change_without_a_jump() -> None:
+    """The live node's case: the pit moves to the ring flank mid-run; the angles stay continuous and the fault
+    window flag moves from the sun engagement to the ring engagement."""
+    from pg_sim_ros.ground_truth import GroundTruth
+
+    sim = Simulator(resolve_config("paper"))
+    truth = GroundTruth(sim.model)
+    before = truth.add(sim.advance(3600), sim.model.tables)
+    sim.update({"fault.flank": "ring"})
+    truth.follow(sim.model)
+    after = truth.add(sim.advance(3600), sim.model.tables)
+    column = {name: 1 + i for i, name in enumerate(TRUTH_CHANNELS)}
+    rotation = np.concatenate([before[:, column["planet_rotation"]], after[:, column["planet_rotation"]]])
+    np.testing.assert_allclose(np.diff(rotation), 2 * math.pi * 192.0 / 27 / 12800.0, rtol=1e-9)
+    for block, mesh in ((before, "pit_sun_mesh"), (after, "pit_ring_mesh")):
+        window = block[:, column["pit_fault_window"]] > 0
+        assert window.any() and np.mean(block[window, column[mesh]]) > 0.99

@@ -384,6 +384,48 @@ def test_sigkill_then_repair_recovers_all_but_the_last_chunk(simulator: tuple[st
     assert json.loads(custom[REPAIR_KEY])["custom_data_from"] == "sidecar"
 
 
+def test_ground_truth_is_published_on_request_and_recorded_with_its_description(tmp_path: Path) -> None:
+    """``publish_truth:=true``: ``~/truth`` carries the ground truth of the accel samples (same time column); the
+    recorder's defaults take it, describe it and the bag reads back with the truth's columns."""
+    pytest.importorskip("rclpy")
+    from pg_sim_ros.ground_truth import TRUTH_CHANNELS
+
+    namespace = f"truth_{uuid.uuid4().hex[:8]}"
+    base = f"/{namespace}/pg_sim"
+    node = start_node("simulator", namespace, "realtime_factor:=5.0", "publish_truth:=true")
+    bag = tmp_path / "truth"
+    listener = Diagnostics(namespace)
+    recorder = start_node("recorder", namespace, f"topics:=[{base}/accel,{base}/truth]", f"output:={bag}",
+                          f"simulator_node:={base}")
+    try:
+        assert listener.spin_until(lambda: bool(listener.reports["recorder"]) and int(
+            listener.reports["recorder"][-1][0].get(f"messages.{base}/truth", 0)) >= 40, 60.0), \
+            listener.reports["recorder"][-1:]
+    finally:
+        listener.close()
+        code, output = stop_node(recorder)
+        sim_code, sim_output = stop_node(node)
+    assert code == 0 and "Traceback" not in output, output
+    assert sim_code == 0, sim_output
+    streams = read_array_streams(bag)  # both described: counts checked on reading
+    accel, truth = streams[f"{base}/accel"], streams[f"{base}/truth"]
+    assert truth.spec.columns == ("time", *TRUTH_CHANNELS) and truth.spec.sample_rate == FS
+    assert check_time_column(truth.data[:, 0], FS) == (0, 0, 0)
+    accel_index = {stamp: i for i, stamp in enumerate(accel.stamps_ns.tolist())}
+    shared = [(j, accel_index[stamp]) for j, stamp in enumerate(truth.stamps_ns.tolist()) if stamp in accel_index]
+    assert len(shared) >= 30
+    for j, i in shared:  # the truth of a batch has the batch's own sample times
+        np.testing.assert_array_equal(truth.data[j * BATCH:(j + 1) * BATCH, 0],
+                                      accel.data[i * BATCH:(i + 1) * BATCH, 0])
+    column = {name: truth.data[:, 1 + i] for i, name in enumerate(TRUTH_CHANNELS)}
+    np.testing.assert_allclose(column["mesh_hz"], 192.0, rtol=1e-12)   # the paper set at 800 r/min
+    np.testing.assert_allclose(np.diff(column["planet_rotation"]), 2 * np.pi * 192.0 / 27 / FS, rtol=1e-9)
+    window = column["pit_fault_window"]
+    # the pit lowers the stiffness over the tooth's whole engagement at r = 15 %: 1.5797 x 360 / 27 degrees
+    assert window.mean() == pytest.approx(1.5797 / 27, rel=0.02)
+    assert np.mean(column["pit_sun_mesh"][window > 0]) > 0.99  # inside the engagement, to a table point
+
+
 def test_without_a_simulator_the_recorder_records_anyway_and_says_so(tmp_path: Path) -> None:
     pytest.importorskip("rclpy")
     namespace = f"alone_{uuid.uuid4().hex[:8]}"

@@ -3,8 +3,9 @@
 Run it with ``python -m pg_sim_ros.nodes.recorder --ros-args -p output:=bags/run1``. Parameters (all fixed at
 start-up):
 
-- ``topics`` (string array): topics to record; default ``/pg_sim/accel``, ``/pg_sim/shafts``, ``/diagnostics``,
-  ``/pg_analyzer/spectrum``, ``/pg_analyzer/lines``. Relative names resolve in the recorder's namespace.
+- ``topics`` (string array): topics to record; default ``/pg_sim/accel``, ``/pg_sim/shafts``, ``/pg_sim/truth``
+  (when the simulator publishes it), ``/diagnostics``, ``/pg_analyzer/spectrum``, ``/pg_analyzer/lines``. Relative
+  names resolve in the recorder's namespace.
 - ``output``: bag directory (must not exist); default ``bags/pg_sim_<UTC time>``.
 - ``compression``: ``zstd`` (chunk compression, default) or ``none``.
 - ``split.max_bytes`` (B), ``split.max_seconds`` (s of receive time): when either is > 0 the recording is a series
@@ -12,9 +13,10 @@ start-up):
 - ``simulator_node`` (default ``/pg_sim``) and ``simulator_timeout`` (s, default 10): the node whose parameters
   are read once through its parameter services (``list_parameters``, ``get_parameters``) to store its resolved
   configuration (``pg_sim_ros.config``, nested JSON as ``pgsim simulate`` writes it), its kinematics and channels,
-  and the description of ``<simulator_node>/accel`` (``pg_sim_ros.streams``: columns, units, sample rate; the
-  counts are filled at close). Without an answer in time the recording goes on and ``pg_sim_ros.recorder`` says
-  so (a late answer is still stored). Later parameter changes of the simulator are not tracked.
+  and the description of ``<simulator_node>/accel`` and ``<simulator_node>/truth`` (``pg_sim_ros.streams``:
+  columns, units, sample rate; the counts are filled at close). Without an answer in time the recording goes on
+  and ``pg_sim_ros.recorder`` says so (a late answer is still stored). Later parameter changes of the simulator
+  are not tracked.
 
 Each topic is subscribed as soon as it has a publisher (the graph is polled every 0.2 s), with its publishers'
 message type, as raw CDR (written as received) with reliable QoS (best effort if a publisher offers only that;
@@ -62,12 +64,14 @@ from ..config import SCHEMA, resolve_config
 from ..errors import PgSimError
 from ..recording import BagRecorder, StreamContinuity
 from ..sensors import SensorLayout
+from ..streams import truth_spec
 from .common import run_node
 
 __all__ = ["QUEUE_DEPTH", "RecorderNode", "main"]
 
 NODE_NAME = "pg_recorder"
-DEFAULT_TOPICS = ("/pg_sim/accel", "/pg_sim/shafts", "/diagnostics", "/pg_analyzer/spectrum", "/pg_analyzer/lines")
+DEFAULT_TOPICS = ("/pg_sim/accel", "/pg_sim/shafts", "/pg_sim/truth", "/diagnostics", "/pg_analyzer/spectrum",
+                  "/pg_analyzer/lines")
 #: Subscription queue (messages): 5 s of the simulator's 200 batches/s at realtime_factor 20.
 QUEUE_DEPTH = 1000
 _POLL = 0.2  # s between looks at the graph and the simulator's parameter services
@@ -111,6 +115,7 @@ class RecorderNode(Node):
             raise PgSimError(f"topics = {topics} must name at least one topic, each once")
         self.simulator = self.resolve_topic_name(str(self.get_parameter("simulator_node").value))
         self._accel_topic = f"{self.simulator}/accel"
+        self._truth_topic = f"{self.simulator}/truth"
         try:
             self.bag = BagRecorder(str(self.get_parameter("output").value), compress=compression == "zstd",
                                    max_bytes=int(self.get_parameter("split.max_bytes").value),
@@ -178,6 +183,15 @@ class RecorderNode(Node):
                          durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
         self.create_subscription(cls, topic, partial(self._on_message, topic), qos, raw=True)
         self.get_logger().info(f"recording {topic} ({msgtype})")
+        self._describe_truth()
+
+    def _describe_truth(self) -> None:
+        """Describe the simulator's ground-truth stream once it is subscribed and the sample rate is known (a
+        stream described but never recorded would make the bag unreadable as described)."""
+        subscribed = self._truth_topic in self._topics and self._truth_topic not in self._pending \
+            and self._truth_topic not in self._unavailable
+        if subscribed and self._sample_rate is not None:
+            self.bag.describe(truth_spec(self._sample_rate, self._truth_topic))
 
     def _on_names(self, future: Future) -> None:
         names = list(future.result().result.names)
@@ -208,8 +222,10 @@ class RecorderNode(Node):
             self.bag.describe(StreamSpec(self._accel_topic, tuple(values["channel_names"]), tuple(values["units"]),
                                          self._sample_rate, f"recorded live from {self.simulator} by "
                                          f"{self.get_fully_qualified_name()}"))
-            if self._accel_topic in self._continuity:
-                self._continuity[self._accel_topic].sample_rate = self._sample_rate
+            self._describe_truth()
+            for topic in (self._accel_topic, self._truth_topic):
+                if topic in self._continuity:
+                    self._continuity[topic].sample_rate = self._sample_rate
         self._recorder_info["simulator_parameters"] = {k: v for k, v in values.items() if k not in keys}
         self._store_recorder_info()
         self.get_logger().info(f"{self.simulator}: {self._recorder_info['simulator']}")
@@ -223,7 +239,8 @@ class RecorderNode(Node):
         if info.block is None:
             return
         if topic not in self._continuity:
-            self._continuity[topic] = StreamContinuity(self._sample_rate if topic == self._accel_topic else None)
+            self._continuity[topic] = StreamContinuity(
+                self._sample_rate if topic in (self._accel_topic, self._truth_topic) else None)
         if self._continuity[topic].update(info.block[:, 0]):
             check = self._continuity[topic]
             self.get_logger().warn(f"{topic}: gap or duplicate in the time column ({check.gaps} gaps, "

@@ -12,6 +12,10 @@ Topics (publishers reliable, REP 2003; see :mod:`pg_sim_ros.streams` for the con
   time (s, node clock), then the acceleration channels (m/s^2);
 - ``~/shafts`` (``sensor_msgs/msg/JointState``): sun, carrier and planet angles, speeds and torques, once per
   batch, stamped at the batch's first sample;
+- ``~/truth`` (``std_msgs/msg/Float64MultiArray``, with ``publish_truth:=true``; off by default, it is 2.25 times
+  the accel stream's data): the ground truth of the same samples in the same layout, columns
+  ``time`` and :data:`pg_sim_ros.ground_truth.TRUTH_CHANNELS` (nominal speeds and angles, the pitted tooth in
+  mesh with the sun and the ring, the fault window); the recorder records it by default when it is there;
 - ``/diagnostics`` (``diagnostic_msgs/msg/DiagnosticArray``, 1 Hz): state, real-time factor, batches,
   overruns, last change, TVMS rebuilds; WARN when behind real time, ERROR when the solver diverged (the node
   then stops publishing until a parameter change lets it go on).
@@ -27,7 +31,7 @@ import array
 import sys
 import time
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -41,6 +45,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ..config import SCHEMA, resolve_config
 from ..errors import PgSimError
+from ..ground_truth import GroundTruth
 from ..solver import PreparedChange, SimulationChunk, SimulationDiverged, Simulator
 from ..streams import joint_values
 from .pacing import Pacer
@@ -54,6 +59,13 @@ DEFAULT_BATCH = 1280
 #: History depth of the stream publishers (messages).
 PUBLISH_DEPTH = 200
 _FAST_TICK = 0.001  # s between timer calls at realtime_factor 0 (each publishes for up to 50 ms)
+
+
+class _Batch(NamedTuple):
+    """A batch computed ahead: the samples and, with ``publish_truth``, their ground truth."""
+
+    chunk: SimulationChunk
+    truth: np.ndarray | None
 
 
 class SimulatorNode(Node):
@@ -75,6 +87,9 @@ class SimulatorNode(Node):
         self.declare_parameter("realtime_factor", 1.0, ParameterDescriptor(
             description="Pace of the stream: 1 = real time, > 1 faster, 0 = as fast as possible [-].",
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1000.0, step=0.0)]))
+        self.declare_parameter("publish_truth", False, ParameterDescriptor(
+            description="Also publish the ground truth of every sample on ~/truth; fixed at start-up.",
+            read_only=True))
         config = defaults.updated({p.key: self._value(p.key) for p in SCHEMA})
         self.sim = simulator if simulator is not None and config == simulator.config else Simulator(config)
         self.batch_size = int(self.get_parameter("batch_size").value)
@@ -91,6 +106,9 @@ class SimulatorNode(Node):
         qos = QoSProfile(depth=PUBLISH_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
         self._accel = self.create_publisher(Float64MultiArray, "~/accel", qos)
         self._shafts = self.create_publisher(JointState, "~/shafts", qos)
+        self._truth_pub = self.create_publisher(Float64MultiArray, "~/truth", qos) \
+            if self.get_parameter("publish_truth").value else None
+        self._truth = GroundTruth(self.sim.model) if self._truth_pub is not None else None
         self._diagnostics = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._prepared: PreparedChange | None = None
         self.add_on_set_parameters_callback(self._validate)
@@ -156,6 +174,8 @@ class SimulatorNode(Node):
         rebuilt = prepared.model is not None and prepared.model.tables is not self.sim.model.tables
         self.sim.apply(prepared)
         self.sim.build_tables()
+        if self._truth is not None:
+            self._truth.follow(self.sim.model)
         self._tvms_rebuilds += int(rebuilt)
         self._last_change = f"{', '.join(sorted(prepared.touched))} at sample {self.sim.samples_done}"
         self.get_logger().info(f"parameters changed: {self._last_change}")
@@ -166,13 +186,14 @@ class SimulatorNode(Node):
         # otherwise the batch computed ahead keeps the old parameters and the change shows from the next one
 
     # ------------------------------------------------------------------------------------------- streaming
-    def _compute(self) -> SimulationChunk | None:
+    def _compute(self) -> _Batch | None:
         try:
-            return self.sim.advance(self.batch_size)
+            chunk = self.sim.advance(self.batch_size)
         except SimulationDiverged as exc:
             self._state, self._problem = "diverged", str(exc)
             self.get_logger().error(f"solver diverged, publishing stopped: {exc}")
             return None
+        return _Batch(chunk, None if self._truth is None else self._truth.add(chunk, self.sim.model.tables))
 
     def _tick(self) -> None:
         deadline = time.monotonic() + 0.05
@@ -186,14 +207,13 @@ class SimulatorNode(Node):
             # at realtime_factor 0 this timer is always ready and could starve the diagnostics timer
             self._publish_diagnostics()
 
-    def _publish(self, chunk: SimulationChunk) -> None:
+    def _publish(self, batch: _Batch) -> None:
+        chunk = batch.chunk
         n = chunk.time.size
-        cols = 1 + chunk.acceleration.shape[1]
-        block = chunk.acceleration_block()
-        block[:, 0] = self._origin_ns * 1e-9 + (self._sample + np.arange(n)) / self.sim.sample_rate
-        msg = Float64MultiArray(layout=array_layout(n, ("samples", "channels"), cols))
-        msg.data = array.array("d", block.tobytes())
-        self._accel.publish(msg)
+        times = self._origin_ns * 1e-9 + (self._sample + np.arange(n)) / self.sim.sample_rate
+        self._accel.publish(_stream_message(chunk.acceleration_block(), times))
+        if self._truth_pub is not None and batch.truth is not None:  # both, or neither
+            self._truth_pub.publish(_stream_message(batch.truth, times))
         joints = joint_values(self.sim, chunk)
         state = JointState()
         stamp_ns = self._origin_ns + round(self._sample * 1e9 / self.sim.sample_rate)
@@ -237,6 +257,14 @@ class SimulatorNode(Node):
         out = DiagnosticArray(status=[status])
         out.header.stamp = self.get_clock().now().to_msg()
         self._diagnostics.publish(out)
+
+
+def _stream_message(block: np.ndarray, times: np.ndarray) -> Float64MultiArray:
+    """A ``[samples, channels]`` message of ``block`` with its time column set to ``times`` (s, node clock)."""
+    block[:, 0] = times
+    msg = Float64MultiArray(layout=array_layout(block.shape[0], ("samples", "channels"), block.shape[1]))
+    msg.data = array.array("d", block.tobytes())
+    return msg
 
 
 def main(args: Sequence[str] | None = None) -> int:
