@@ -88,11 +88,21 @@ class Record:
         """Sample times (s)."""
         return np.arange(next(iter(self.signals.values())).size) / self.fs
 
-    def spectrum(self, channel: str, window: str = "boxcar") -> Spectrum:
-        """Spectrum of ``channel``: exact-bin with the default rectangular window (see the module notes); a
-        ``"hann"`` one looks like a measured spectrum (leakage fills between the lines) and suits plots."""
-        freqs, amplitude = amplitude_spectrum(self.signals[channel], self.fs, window=window)
+    def spectrum(self, channel: str) -> Spectrum:
+        """Exact-bin spectrum of ``channel`` (see the module notes)."""
+        freqs, amplitude = amplitude_spectrum(self.signals[channel], self.fs, window="boxcar")
         return Spectrum(freqs, amplitude)
+
+    def line_spectrum(self, channel: str) -> Spectrum:
+        """The lines of ``channel``'s spectrum: its bins at the multiples of the system frequency, where all of
+        a periodic response lies (the bins between them are empty); the whole spectrum without a record period."""
+        spectrum = self.spectrum(channel)
+        period = period_samples(self.kinematics, self.fs)
+        size = next(iter(self.signals.values())).size
+        if period is None or size % period:
+            return spectrum
+        step = size // period
+        return Spectrum(spectrum.freqs[::step], spectrum.amplitude[::step])
 
     def detected_hz(self, channel: str, theory_hz: float, tolerance_hz: float, *,
                     signal: NDArray[np.float64] | None = None) -> float:

@@ -24,7 +24,8 @@ __all__ = ["write_all"]
 
 _SPECTRUM_MAX_HZ = 2500.0   # the paper's spectra show the first mesh harmonics
 _TIME_SHOWN_S = 0.6         # about four fault periods
-_ZOOM_MAX_HZ = 200.0        # narrower bands are drawn with exact bins
+_ZOOM_MAX_HZ = 200.0        # narrower bands are drawn with every bin
+_DYNAMIC_RANGE = 1e-8       # spectrum axes span 160 dB below their strongest line
 
 
 def _pyplot() -> Any:
@@ -74,13 +75,18 @@ def _tvms_figure(panels: Sequence[tuple[str, Mapping[str, MeshStiffnessTables]]]
 
 def _spectrum_axes(ax: Any, records: Sequence[Record], channel: str, lo: float, hi: float, title: str,
                    marks: Mapping[str, float]) -> None:
-    """Amplitude spectra over [lo, hi]: exact bins for zooms, a Hann spectrum (like a measurement) for wide
-    bands, where the empty bins between the lines would otherwise fill the plot."""
+    """Amplitude spectra over [lo, hi]: every bin for zooms, the line spectrum (the bins at multiples of the
+    system frequency) for wide bands; the axis starts :data:`_DYNAMIC_RANGE` below the strongest line, under
+    which a noiseless response has only rounding."""
+    top = 0.0
     for record in records:
-        spectrum = record.spectrum(channel, "hann" if hi - lo > _ZOOM_MAX_HZ else "boxcar")
+        spectrum = record.spectrum(channel) if hi - lo <= _ZOOM_MAX_HZ else record.line_spectrum(channel)
         band = (spectrum.freqs >= lo) & (spectrum.freqs <= hi)
-        ax.semilogy(spectrum.freqs[band], np.maximum(spectrum.amplitude[band], 1e-14), lw=0.9, alpha=0.75,
+        top = max(top, float(spectrum.amplitude[band].max()))
+        ax.semilogy(spectrum.freqs[band], np.maximum(spectrum.amplitude[band], 1e-300), lw=0.9, alpha=0.75,
                     label=record.label)
+    if top > 0.0:
+        ax.set_ylim(bottom=top * _DYNAMIC_RANGE, top=top * 3.0)
     for label, hz in marks.items():
         if lo <= hz <= hi:
             ax.axvline(hz, color="0.6", lw=0.5, ls=":")
@@ -103,8 +109,10 @@ def _time_axes(ax: Any, records: Sequence[Record], channel: str, title: str,
 def _response_figure(records: Sequence[Record], responses: Sequence[np.ndarray], channel: str, heading: str,
                      path: Path, files: list[Path]) -> None:
     """The paper's four panels of Figs. 11-12: time, spectrum, 0-120 Hz, 560-590 Hz. The time panel shows the
-    fault response (pitted minus healthy): the raw signals differ too little to tell apart when overlaid."""
+    fault response (pitted minus healthy): the raw signals differ too little to tell apart when overlaid. The
+    last case is drawn first, so that the usually smaller responses of the first ones stay visible in front."""
     plt = _pyplot()
+    records, responses = list(records)[::-1], list(responses)[::-1]
     kin = records[0].kinematics
     f_m, f_pc = kin.mesh_hz, kin.planet_fault_hz
     fig, axes = plt.subplots(2, 2, figsize=(13, 8), constrained_layout=True)
