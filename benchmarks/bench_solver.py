@@ -212,7 +212,7 @@ def main() -> int:
     first = prod2.advance(k1 - k0)
     assert not prod2._pending and prod2._computed == prod2.samples_done == k1
     x0 = prod2._x.copy()                                           # production state at sample k1
-    theta0 = float(prod2._angles(prod2.samples_done, 1)[0][0])
+    theta0 = float(prod2._angles(prod2.samples_done, 1).theta[0])
     rest = prod2.advance(window - (k1 - k0))
     a_ref = fine.advance(window).acceleration
     a_prod = np.concatenate([first.acceleration, rest.acceleration])
@@ -251,7 +251,8 @@ def main() -> int:
         probe.advance(8)
         states.append(probe._x.copy())
     atol = ivp_tolerances(prod2, np.array(states))
-    window_theta, carrier = prod2._angles(k1, ivp_count)[:2]
+    phase = prod2._angles(k1, ivp_count)
+    window_theta, carrier = phase.theta, phase.carrier
     node = (window_theta / (2.0 * math.pi) * table_points).astype(np.int64) % table_points
     pit_samples = int(np.count_nonzero(np.isin(node, pitted)))   # window samples where the pit lowers a mesh
     ivp_sim_s = ivp_count / rate

@@ -181,7 +181,7 @@ def test_energy_balance_over_a_planet_revolution() -> None:
     m = sim.model
     n = m.dof
     q, v = chunk.state[:, :n], chunk.state[:, n:]
-    theta = (sim._angles(sim.samples_done - count - 1, count + 1)[0])
+    theta = sim._angles(sim.samples_done - count - 1, count + 1).theta
     zp = m.geometry.planet.teeth
     arg = zp * theta[:, None] + m.error_phase
     e = m.error_amplitude * np.sin(arg)
