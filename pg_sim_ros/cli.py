@@ -1,7 +1,9 @@
-"""``pgsim``: the command line (info, tvms, modal, simulate, analyze, import, compare, bag, demo, paper, replay).
+"""``pgsim``: the command line (info, tvms, modal, simulate, analyze, import, compare, bag, demo, paper, sweep,
+replay).
 
-Exit codes: 0 on success, 2 on bad input (a one-line error naming the parameter and the rule). Heavy imports
-happen inside the subcommands so that ``pgsim --help`` is instant.
+Exit codes: 0 on success, 2 on bad input (a one-line error naming the parameter and the rule), 1 when a sweep
+finished with failed cases, 130 when a sweep is interrupted. Heavy imports happen inside the subcommands so that
+``pgsim --help`` is instant.
 
 Examples
 --------
@@ -578,7 +580,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``pgsim``; returns the exit code (0 success, 2 bad input)."""
+    """Run ``pgsim``; returns the exit code (0 success, 2 bad input; sweeps: 1 failed cases, 130 interrupted)."""
     given = list(sys.argv[1:] if argv is None else argv)
     if given[:1] == ["replay"]:  # its own parser: keeps --ros-args and OLD:=NEW remaps intact
         from .nodes.replay import main as replay
