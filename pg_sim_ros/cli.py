@@ -452,8 +452,9 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``pgsim`` (also used to generate the CLI reference)."""
-    parser = argparse.ArgumentParser(prog="pgsim", description="Planetary gearbox vibration simulator: physics "
-                                     "model, mesh stiffness and (later) simulation, analysis and bags.")
+    parser = argparse.ArgumentParser(prog="pgsim", description="Planetary gearbox vibration simulator: mesh "
+                                     "stiffness, dynamics, recordings, analysis, the paper's reproduction and "
+                                     "labelled datasets.")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     info = sub.add_parser("info", help="print the resolved configuration and derived quantities",
                           epilog=_EPILOG_INFO, formatter_class=argparse.RawDescriptionHelpFormatter)
