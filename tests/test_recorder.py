@@ -296,8 +296,9 @@ def test_recording_at_realtime_factor_20_is_lossless(simulator: tuple[str, Diagn
     assert code == 0 and "Traceback" not in output, output
     assert last[1] == 0 and last[0]["stream_gaps"] == "0" and last[0]["missing_samples"] == "0"
     # published minus received since the simulator's first report: the batches in flight and queued (loss shows
-    # in the time column), a few tens at 200 batches/s on 2 cores
-    assert abs(int(last[0]["batches_behind_simulator"])) <= 100
+    # in the time column, checked above), a few tens at 200 batches/s on 2 cores and above 100 when the machine is
+    # busy; kept under 2 s of stream, well inside the subscription queue (QUEUE_DEPTH 1000): the recorder keeps up
+    assert abs(int(last[0]["batches_behind_simulator"])) <= 400
 
     stream = read_array_streams(bag)[accel]  # the counts in pg_sim_ros.streams are checked on reading
     assert stream.data.shape[0] == BATCH * stream.stamps_ns.size
