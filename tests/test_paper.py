@@ -150,3 +150,26 @@ def test_fractal_contact_ignores_the_width_unless_capped():
     assert stiffness(*rough, 0.017) == pytest.approx(stiffness(*rough, 0.020), rel=1e-12)
     smooth = (1.56, 1e-11)         # set A: capped, so the width matters
     assert stiffness(*smooth, 0.017) < 0.99 * stiffness(*smooth, 0.020)
+
+
+def test_a_normalised_roughness_amplitude_does_not_give_the_papers_trend_either():
+    """The report's second claim: with Table 2's G read as G* = G / sqrt(A_a), the contact is 40-150x stiffer and
+    a narrower contact loses the same fraction on every roughness set (no roughness-dependent pit effect)."""
+    from pg_sim_ros.contact import (ROUGHNESS_PRESETS, FractalSurface, composite_modulus, fractal_contact_stiffness,
+                                    nominal_contact_area)
+
+    modulus = composite_modulus(206e9, 0.3, 206e9, 0.3)
+    load, radius = 394.0, 0.008
+
+    def stiffness(d: float, g: float, width: float) -> float:
+        return float(fractal_contact_stiffness(load, radius, width, FractalSurface(d, g, 2.8), yield_strength=835e6,
+                                               composite_modulus=modulus)[()])
+
+    losses, stiffer = [], []
+    for d, g_star in ROUGHNESS_PRESETS.values():
+        normalised = [stiffness(d, g_star * math.sqrt(float(nominal_contact_area(load, radius, w, modulus))), w)
+                      for w in (0.020, 0.017)]
+        losses.append(normalised[1] / normalised[0])
+        stiffer.append(normalised[0] / stiffness(d, g_star, 0.020))
+    assert max(losses) - min(losses) < 1e-9 and 0.95 < losses[0] < 0.97
+    assert 40.0 < min(stiffer) and max(stiffer) < 160.0

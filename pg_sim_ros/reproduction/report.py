@@ -79,8 +79,10 @@ _PIT_CONTACT_WHY = ("The Majumdar-Bhushan contact of PHYSICS.md 1.4 is scale-fre
                     "springs only: its stiffness drop is small (about 1 % at r = 15 %) and shrinks on rough sets, "
                     "whose softer contact dilutes it, while with Hertz contact (proportional to the width) the pit "
                     "weakens the contact too. The paper's results need a contact stiffness that falls with the "
-                    "width, e.g. a normalised form evaluated with a fixed G* while A_a changes, which is not "
-                    "consistent with the dimensional model; we keep the consistent one.")
+                    "width, and more so on rough surfaces. Reading Table 2's G as the normalised G* (G = G* "
+                    "sqrt(A_a)) does not give that either: the contact becomes 40 to 150 times stiffer and loses "
+                    "the same 4 % for 15 % less width on every set. The paper's model must differ in a way it does "
+                    "not state; we keep the consistent, dimensional one.")
 
 
 def findings(results: Mapping[str, Any], channel: str | None = None) -> list[Finding]:
