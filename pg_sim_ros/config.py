@@ -33,6 +33,7 @@ __all__ = [
     "Config",
     "resolve_config",
     "load_yaml_overrides",
+    "read_yaml",
     "parse_assignment",
     "schema_markdown",
 ]
@@ -373,6 +374,26 @@ def _flatten(mapping: Mapping[str, Any], prefix: str = "") -> Iterator[tuple[str
             yield key, value
 
 
+def read_yaml(path: str | Path, failure: ConfigError) -> Any:
+    """The document of the YAML file ``path``.
+
+    Parameters
+    ----------
+    path : path
+        The file.
+    failure : ConfigError
+        Raised (its message extended by the reason) when the file cannot be read or is not valid YAML, e.g.
+        ``ConfigError("", "--config x.yaml")``: the caller names the file's role and the key at fault.
+    """
+    try:
+        return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        reason = f"cannot read the file ({exc.strerror})"
+    except yaml.YAMLError as exc:
+        reason = f"not valid YAML ({exc})"
+    raise type(failure)(failure.key, f"{failure}: {reason}") from None
+
+
 def load_yaml_overrides(path: str | Path) -> dict[str, Any]:
     """Read configuration values from a YAML file.
 
@@ -385,12 +406,7 @@ def load_yaml_overrides(path: str | Path) -> dict[str, Any]:
         When the file cannot be read or parsed, or has the wrong shape.
     """
     path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ConfigError("", f"--config {path}: cannot read the file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError("", f"--config {path}: not valid YAML ({exc})") from None
+    document = read_yaml(path, ConfigError("", f"--config {path}"))
     if document is None:
         return {}
     if not isinstance(document, Mapping):

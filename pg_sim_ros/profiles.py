@@ -50,10 +50,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from numpy.typing import ArrayLike, NDArray
 
-from .config import Config
+from .config import Config, read_yaml
 from .errors import ConfigError
 from .solver import SPEED_KEY, Simulator
 
@@ -373,12 +372,7 @@ def load_profile(path: str | Path, duration: float | None = None) -> OperatingPr
         When the file cannot be read or parsed, or the spec is invalid.
     """
     path = Path(path)
-    try:
-        spec = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise _error(str(path), f"cannot read the file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise _error(str(path), f"not valid YAML ({exc})") from None
+    spec = read_yaml(path, ConfigError("profile", f"profile {path}"))
     return OperatingProfile.from_spec(spec, source=str(path), base=path.parent, duration=duration)
 
 

@@ -47,9 +47,8 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import yaml
 
-from .config import SCHEMA, Config, Parameter, resolve_config
+from .config import SCHEMA, Config, Parameter, read_yaml, resolve_config
 from .errors import ConfigError
 from .profiles import SPEED_KEY, TORQUE_KEY, OperatingProfile, load_profile
 
@@ -139,13 +138,7 @@ def load_spec(path: str | Path) -> SweepSpec:
         When the base configuration is invalid.
     """
     path = Path(path)
-    try:
-        document = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise SpecError("", f"sweep spec {path}: cannot read the file ({exc.strerror})") from None
-    except yaml.YAMLError as exc:
-        raise SpecError("", f"sweep spec {path}: not valid YAML ({exc})") from None
-    return parse_spec(document, base_dir=path.parent)
+    return parse_spec(read_yaml(path, SpecError("", f"sweep spec {path}")), base_dir=path.parent)
 
 
 def parse_spec(document: Any, *, base_dir: str | Path = ".") -> SweepSpec:
