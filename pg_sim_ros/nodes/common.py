@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -29,10 +30,13 @@ def run_node(factory: Callable[[], Node], name: str, args: Sequence[str] | None 
     With ``until``, spinning also ends when the future ``until(node)`` completes (a replay reaching the end of
     its bag). The executor exists before the node, so a signal during start-up never meets a half-built one;
     the shutdown follows ros2/demos (catch ``KeyboardInterrupt`` and ``ExternalShutdownException``, then
-    ``destroy_node`` and ``try_shutdown``). SIGTERM (unlike SIGINT) invalidates the context asynchronously, so a
-    publish or the next wait set can raise an ``RCLError``; once the context is down that counts as the
-    shutdown.
+    ``destroy_node`` and ``try_shutdown``). SIGINT and SIGTERM shut the context down through rclpy's signal
+    handlers, which ends the spin between two callbacks: Python's own SIGINT handler is replaced by one that does
+    nothing, because its ``KeyboardInterrupt`` would be raised inside a callback (e.g. between a bag write and its
+    count, leaving the stream description one message short). A publish or the next wait set after the shutdown can
+    raise an ``RCLError``; once the context is down that counts as the shutdown.
     """
+    previous = signal.signal(signal.SIGINT, _leave_it_to_rclpy)
     rclpy.init(args=args)
     node = None
     code = 0
@@ -56,4 +60,9 @@ def run_node(factory: Callable[[], Node], name: str, args: Sequence[str] | None 
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+        signal.signal(signal.SIGINT, previous)
     return code
+
+
+def _leave_it_to_rclpy(signum: int, frame: Any) -> None:
+    """Python-level SIGINT handler of a spinning node: nothing to do, rclpy's handler shuts the context down."""
