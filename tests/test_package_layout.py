@@ -149,6 +149,16 @@ def test_the_command_line_parser_loads_no_analysis_stack() -> None:
     assert result.stdout.strip() == "[]", _report(result)
 
 
+def test_the_configuration_schema_loads_without_scipy() -> None:
+    """``pgsim --help`` and every command's argument check read the schema (:mod:`pg_sim_ros.config`), which imports
+    the fault rules; their root finders import ``scipy.optimize`` only when a model is built (it cost 2.5 s of a
+    4.7-s ``pgsim --help`` on a busy machine)."""
+    code = "import sys; import pg_sim_ros.config; print(sorted(m for m in sys.modules if m.split('.')[0] == 'scipy'))"
+    result = _run([sys.executable, "-c", code], cwd=ROOT, env=_env(PYTHONPATH=str(ROOT)))
+    assert result.returncode == 0, _report(result)
+    assert result.stdout.strip() == "[]", _report(result)
+
+
 # --- module graph: no import circle, no oversized module ---------------------------------------------------
 
 def _modules() -> dict[str, Path]:

@@ -42,7 +42,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from ..errors import ConfigError
 from .geometry import Gear
@@ -133,6 +132,8 @@ def root_crack(gear: Gear, depth: float, angle_deg: float, slot: str = "fault") 
     if h_q <= float(gear.half_thickness(gear.tip_radius)):
         y_q = float(gear.centre_line_distance(gear.tip_radius))
     else:
+        from scipy.optimize import brentq   # here, not at import: the configuration schema imports this module
+
         radius = brentq(lambda r: float(gear.half_thickness(r)) - h_q, gear.base_radius, gear.tip_radius,
                         xtol=1e-15)
         y_q = float(gear.centre_line_distance(radius))

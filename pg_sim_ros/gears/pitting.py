@@ -32,7 +32,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import brentq
 
 from ..errors import ConfigError
 from .geometry import Gear, PlanetaryGeometry
@@ -136,6 +135,8 @@ def flank_radius_at(gear: Gear, y: float) -> float:
     Solves y = r cos(polar half angle(r)) on the involute (r between the base and tip circles of an external
     tooth, between the tip and root circles of an internal one).
     """
+    from scipy.optimize import brentq   # here, not at import: the configuration schema imports this module
+
     lo, hi = (gear.tip_radius, gear.root_radius) if gear.internal else (gear.base_radius, gear.tip_radius)
     return float(brentq(lambda r: float(gear.centre_line_distance(r)) - y, lo, hi, xtol=1e-15))
 
