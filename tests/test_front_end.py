@@ -86,6 +86,28 @@ def test_resampling_across_a_change_of_spacing() -> None:
             assert error[far].max() < 1e-5 and error.max() < 5e-3, (name, hz, error[far].max(), error.max())
 
 
+def test_resampling_equals_the_kernel_sum_for_any_channel_count() -> None:
+    """The compiled resampler (Farrow weights on uniform points, the tabulated kernel elsewhere, the dot products
+    three channels at a time) equals the convolution sum with the exact kernel, for 1 to 7 channels, on uniform
+    points and on points whose spacing changes."""
+    kernel = ResamplingKernel.design(FS)
+    rng = np.random.default_rng(7)
+    grids = {"uniform": np.full(900, 0.23), "changing": np.concatenate([np.full(450, 0.23), np.full(450, 0.31)])}
+    for name, spacing in grids.items():
+        times = np.concatenate([[0.0], np.cumsum(spacing)[:-1]]) - 30.0
+        weights = np.concatenate([spacing[:1], 0.5 * (spacing[1:] + spacing[:-1])])
+        out_times = np.arange(-8.0, 170.0) + 0.37
+        for channels in range(1, 8):
+            values = rng.standard_normal((times.size, channels))
+            out = np.empty((out_times.size, channels))
+            resample(times, weights, values, out_times, (kernel.table, kernel.half, kernel.density),
+                     (kernel.polynomial(0.23), 0.23), out)
+            u = out_times[:, None] - times[None, :]
+            exact = np.where(np.abs(u) <= kernel.half, kernel.value(np.clip(u, -kernel.half, kernel.half)), 0.0)
+            expected = (exact * weights) @ values
+            np.testing.assert_allclose(out, expected, rtol=0, atol=1e-7, err_msg=f"{name}, {channels} channels")
+
+
 def _spectrum(overrides: dict[str, object]) -> tuple[Simulator, np.ndarray, np.ndarray]:
     """Amplitude spectrum of 1.125 s (three carrier revolutions, 216 mesh periods: every line on a bin) of a
     healthy run at 800 r/min after 1 s of settling."""
