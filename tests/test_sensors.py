@@ -10,7 +10,8 @@ import pytest
 from scipy import signal
 
 from pg_sim_ros.config import resolve_config
-from pg_sim_ros.simulation.sensors import SensorLayout, butterworth_state_space, group_delay, hann_path_gain, noise_std
+from pg_sim_ros.simulation.sensors import (SensorLayout, butterworth_state_space, group_delay, hann_path_gain,
+                                          housing_signal, noise_std)
 
 
 @pytest.mark.parametrize("order", [2, 4, 8, 12])
@@ -55,3 +56,27 @@ def test_layout_from_config_names_channels() -> None:
                                     "housing1", "housing2")
     assert layout.housing_angles == pytest.approx((0.0, math.pi / 2))
     assert "90 deg" in layout.channel_descriptions[-1]
+
+
+@pytest.mark.parametrize("width_deg", [1.0, 20.0, 180.0, 360.0])
+def test_housing_signal_against_the_path_gain_at_every_point(width_deg: float) -> None:
+    """The compiled housing signal (cosines carried from point to point by rotation, the window tested by a
+    cosine) equals the ring's radial projection plus the Hann path gains of :func:`hann_path_gain` evaluated
+    afresh at every point: on a fine uniform carrier track through several turns (angles wrapped to
+    [0, 2 pi)), and on random jumps."""
+    rng = np.random.default_rng(3)
+    psi = np.array([0.0, 2.0, 4.0, 5.5])
+    width = math.radians(width_deg)
+    ring_mass = 5.9
+    tracks = {"uniform": np.mod(0.3 + 3.1e-4 * np.arange(60000), 2 * math.pi),
+              "jumps": rng.uniform(0.0, 2 * math.pi, 3000)}
+    for name, carrier in tracks.items():
+        ring = rng.standard_normal((carrier.size, 2))
+        forces = rng.standard_normal((carrier.size, psi.size)) * 100.0
+        out = np.empty(carrier.size)
+        sensor = 0.7
+        housing_signal(ring, forces, carrier, sensor, psi, width, ring_mass, out)
+        local = sensor - carrier
+        gains = hann_path_gain(psi[None, :] - local[:, None], width)
+        expected = ring[:, 0] * np.cos(local) + ring[:, 1] * np.sin(local) + (gains * forces).sum(axis=1) / ring_mass
+        np.testing.assert_allclose(out, expected, rtol=0, atol=1e-11, err_msg=name)

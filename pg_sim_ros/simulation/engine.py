@@ -308,9 +308,7 @@ class PointEngine:
         self.starts += [(self.computed + k * block, starts[k]) for k in range(count // block)]
         self.x = x
         self.computed += count
-        carrier, carrier_hz = segment.motion.carrier(times)
-        advance = dtheta * (carrier_hz / segment.model.kinematics.planet_relative_hz)
-        channels(segment.model, s, primitives, carrier, advance, rows["values"])
+        channels(segment.model, s, primitives, segment.motion.carrier(times), rows["values"])
         rows["t"][:] = times
         rows["spacing"][:] = dt
         rows["observed"][:] = segment.observed(n)
@@ -405,10 +403,10 @@ _NO_TABLES = (np.zeros((1, 1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1, 1)), np.
 
 
 def channels(model: DynamicModel, setup: SolverSetup, primitive: NDArray[np.float64], carrier: NDArray[np.float64],
-             advance: NDArray[np.float64], out: NDArray[np.float64]) -> None:
+             out: NDArray[np.float64]) -> None:
     """Acceleration channels (planet channels first, then housing) into ``out`` (M, channels) from the
     prefiltered primitives ``primitive`` (M, P) at M points; ``carrier`` (M,) the nominal carrier angle at the
-    points and ``advance`` its advance over each (rad). The housing channels
+    points (rad). The housing channels
     (:func:`~pg_sim_ros.simulation.sensors.housing_signal`) are formed at the points, before the resampler, as
     in a real measurement chain."""
     layout = setup.layout
@@ -416,10 +414,10 @@ def channels(model: DynamicModel, setup: SolverSetup, primitive: NDArray[np.floa
     planet_columns = 2 * len(layout.planets)
     out[:, :planet_columns] = primitive[:, :planet_columns]
     if layout.housing_angles:
-        ring = np.ascontiguousarray(primitive[:, None, planet_columns:planet_columns + 2])
-        forces = np.ascontiguousarray((primitive[:, planet_columns + 2:] * model.contact_side[count:])[:, None, :])
-        signal = np.empty((primitive.shape[0], 1))
+        ring = np.ascontiguousarray(primitive[:, planet_columns:planet_columns + 2])
+        forces = np.ascontiguousarray(primitive[:, planet_columns + 2:] * model.contact_side[count:])
+        signal = np.empty(primitive.shape[0])
         for c, angle in enumerate(layout.housing_angles):
-            housing_signal(ring, forces, carrier, advance, angle, model.params.psi, layout.window_width,
+            housing_signal(ring, forces, carrier, angle, model.params.psi, layout.window_width,
                            model.params.ring.mass, signal)
-            out[:, planet_columns + c] = signal[:, 0]
+            out[:, planet_columns + c] = signal

@@ -132,14 +132,15 @@ class Motion:
                      carrier_hz=sun_hz * (kin.carrier_hz / kin.sun_hz),
                      sun_acceleration=np.full(turns.size, 2.0 * math.pi * self.rate))
 
-    def carrier(self, times: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Carrier angle (rad, in [0, 2 pi)) and speed (Hz) at ``times`` (s): the part of :meth:`at` that forms
-        the housing channels."""
+    def carrier(self, times: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Carrier angle (rad, in [0, 2 pi)) at ``times`` (s): the part of :meth:`at` that forms the housing
+        channels."""
         kin = self.kinematics
         tau = np.asarray(times, dtype=float) - self.t0
         ratio = kin.carrier_hz / kin.sun_hz
-        angle = 2.0 * math.pi * np.mod(self.carrier0 + tau * (self.hz + 0.5 * self.rate * tau) * ratio, 1.0)
-        return angle, (self.hz + self.rate * tau) * ratio
+        out: NDArray[np.float64] = 2.0 * math.pi * np.mod(self.carrier0 + tau * (self.hz + 0.5 * self.rate * tau)
+                                                          * ratio, 1.0)
+        return out
 
     def planet_rate(self, time: float) -> float:
         """Planet rotation rate relative to the carrier at ``time`` (rad/s)."""

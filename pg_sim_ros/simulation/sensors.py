@@ -119,32 +119,59 @@ def hann_path_gain(distance: ArrayLike, width: float) -> NDArray[np.float64]:
     return np.where(np.abs(d) < 0.5 * width, gain, 0.0)
 
 
-@nb.njit(cache=True, nogil=True)
-def housing_signal(ring, forces, carrier, advance, sensor, psi, width, ring_mass, out):  # type: ignore[no-untyped-def]
-    """A housing accelerometer at fixed angle ``sensor`` (rad), at the R internal points of K samples.
+#: Largest angle step (rad) between points that the housing signal takes by rotation (a degree-8 Taylor series:
+#: error below 1e-19); a larger one (a new segment, a carrier turn) is evaluated afresh.
+_ROTATION_STEP = 0.05
+#: Points between fresh evaluations of the sensor angle's cosine and sine (the rotations' rounding stays < 1e-14).
+_ROTATION_RUN = 64
 
-    ``ring`` (K, R, 2): the ring's (x'', y'') in the carrier frame (m/s^2); ``forces`` (K, R, N): each planet's
-    dynamic ring-mesh force, compressive positive (N); ``carrier`` (K,) and ``advance`` (K,): the nominal carrier
-    angle at each sample and its advance over the sample (rad). Writes ``out`` (K, R) (m/s^2): the ring's radial
-    acceleration at the sensor plus ``sum_n g_n F_n / m_ring``, ``g_n`` the Hann path gain
-    (:func:`hann_path_gain`) of planet ``n`` at angle ``psi[n]`` in the carrier frame, at every point:
-    ``g = (1 + cos(2 pi d / width)) / 2`` for ``|d| < width / 2``, expanded by the angle-difference formula so
-    that a point costs two sines and cosines whatever the number of planets.
+
+@nb.njit(inline="always", cache=True, nogil=True)
+def _small_rotation(angle):  # type: ignore[no-untyped-def]
+    """``(cos(angle), sin(angle))`` for ``|angle| <=`` :data:`_ROTATION_STEP` (Taylor series to degree 8)."""
+    a2 = angle * angle
+    cosine = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0)))
+    sine = angle * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0))))
+    return cosine, sine
+
+
+@nb.njit(cache=True, nogil=True)
+def housing_signal(ring, forces, carrier, sensor, psi, width, ring_mass, out):  # type: ignore[no-untyped-def]
+    """A housing accelerometer at fixed angle ``sensor`` (rad), at M internal points.
+
+    ``ring`` (M, 2): the ring's (x'', y'') in the carrier frame (m/s^2); ``forces`` (M, N): each planet's dynamic
+    ring-mesh force, compressive positive (N); ``carrier`` (M,): the nominal carrier angle at each point (rad).
+    Writes ``out`` (M,) (m/s^2): the ring's radial acceleration at the sensor plus ``sum_n g_n F_n / m_ring``,
+    ``g_n`` the Hann path gain (:func:`hann_path_gain`) of planet ``n`` at angle ``psi[n]`` in the carrier frame:
+    ``g = (1 + cos(2 pi d / width)) / 2`` for ``|d| < width / 2``, ``d = psi[n] - (sensor - carrier)``, expanded by
+    the angle-difference formula. The sensor's angle in the carrier frame moves by a small step from one point to
+    the next, so its cosines and sines are carried from point to point by rotation (fresh every
+    :data:`_ROTATION_RUN` points and after any step beyond :data:`_ROTATION_STEP`); a planet is in the window when
+    ``cos(d) > cos(width / 2)`` (the gain is 0 at the window's edge, so the edge itself does not matter).
     """
-    samples, points = out.shape
     scale = 2.0 * math.pi / width
-    cos_psi = np.cos(scale * psi)
-    sin_psi = np.sin(scale * psi)
-    for k in range(samples):
-        for r in range(points):
-            local = sensor - (carrier[k] + advance[k] * r / points)
-            value = ring[k, r, 0] * math.cos(local) + ring[k, r, 1] * math.sin(local)
-            c, s = math.cos(scale * local), math.sin(scale * local)
-            for n in range(psi.size):
-                d = (psi[n] - local + math.pi) % (2.0 * math.pi) - math.pi
-                if abs(d) < 0.5 * width:
-                    value += 0.5 * (1.0 + cos_psi[n] * c + sin_psi[n] * s) * forces[k, r, n] / ring_mass
-            out[k, r] = value
+    edge = math.cos(0.5 * width)
+    cos_psi, sin_psi = np.cos(psi), np.sin(psi)
+    cos_window, sin_window = np.cos(scale * psi), np.sin(scale * psi)
+    c = s = c_w = s_w = 0.0
+    previous = 0.0
+    for k in range(out.size):
+        local = sensor - carrier[k]
+        step = local - previous
+        if k % _ROTATION_RUN == 0 or abs(step) > _ROTATION_STEP or abs(scale * step) > _ROTATION_STEP:
+            c, s = math.cos(local), math.sin(local)
+            c_w, s_w = math.cos(scale * local), math.sin(scale * local)
+        else:
+            dc, ds = _small_rotation(step)
+            c, s = c * dc - s * ds, s * dc + c * ds
+            dc, ds = _small_rotation(scale * step)
+            c_w, s_w = c_w * dc - s_w * ds, s_w * dc + c_w * ds
+        previous = local
+        value = ring[k, 0] * c + ring[k, 1] * s
+        for n in range(psi.size):
+            if cos_psi[n] * c + sin_psi[n] * s > edge:
+                value += 0.5 * (1.0 + cos_window[n] * c_w + sin_window[n] * s_w) * forces[k, n] / ring_mass
+        out[k] = value
 
 
 def noise_std(density: float, sample_rate: float) -> float:
