@@ -291,11 +291,13 @@ class Simulator:
         theta = np.empty(times.size)
         nominal = np.empty((times.size, 4))
         acceleration = np.empty(times.size)
-        which = engine.segment_at(times) if times.size and times[0] < engine.segments[-1].motion.t0 else \
-            np.full(times.size, len(engine.segments) - 1)      # all in the last segment: the usual case
-        for index in np.unique(which):
-            rows = which == index
-            phase = engine.segments[int(index)].motion.at(times[rows])
+        if not times.size or times[0] >= engine.segments[-1].motion.t0:   # all in the last segment: the usual case
+            parts = [(engine.segments[-1], slice(None))]
+        else:
+            which = engine.segment_at(times)
+            parts = [(engine.segments[int(index)], which == index) for index in np.unique(which)]
+        for segment, rows in parts:
+            phase = segment.motion.at(times[rows])
             theta[rows] = phase.theta
             for column, values in enumerate((phase.sun, phase.carrier, phase.sun_hz, phase.carrier_hz)):
                 nominal[rows, column] = 2.0 * math.pi * values
