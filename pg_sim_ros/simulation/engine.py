@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from ..dynamics.model import DynamicModel
 from ..errors import ModelError
 from . import general, integrator
+from .blocks import block_primitives
 from .map_cache import cache_folder, load_maps, map_key, store_maps
 from .schedules import Motion
 from .sensors import housing_signal
@@ -305,6 +306,9 @@ class PointEngine:
         if status != general.OK:
             self.points.truncate(len(self.points) - count)
             raise SimulationDiverged(self.on_divergence(self.computed + done))
+        if use_tables:
+            block_primitives(rows["fast"][::block], map_ids, starts, tables[2], tables[3], block,
+                             2 * segment.model.dof, 2 * s.system.f_w0.size, primitives)
         self.starts += [(self.computed + k * block, starts[k]) for k in range(count // block)]
         self.x = x
         self.computed += count

@@ -231,13 +231,9 @@ def _diverged(x, system, limit):  # type: ignore[no-untyped-def]
     return False
 
 
-@nb.njit(**_JIT)
-def _affine(row, offset, x, count):  # type: ignore[no-untyped-def]
-    """``offset + row[:count] . x[:count]``."""
-    acc = offset
-    for c in range(count):
-        acc += row[c] * x[c]
-    return acc
+# inlined into advance (a call passing the system by value costs about 0.2 us, module notes)
+_margin_ok_inline, _diverged_inline, _observe_state_inline = (nb.njit(inline="always", **_JIT)(f.py_func) for f in (
+    _margin_ok, _diverged, _observe_state))
 
 
 @nb.njit(**_JIT)
@@ -248,7 +244,9 @@ def advance(x, thetas, dthetas, dts, block, map_ids, use_tables, phi, g, obs_p, 
 
     Point ``j`` starts at planet rotation ``thetas[j]`` and advances it by ``dthetas[j]`` (rad) in ``dts[j]``
     (s), in ``steps`` RK4 steps that divide both evenly (a speed that varies is taken as constant within a
-    point). At each point the filtered primitives go to ``out_primitive[j]`` and the shaft coordinates and mesh
+    point). At each point off the maps the filtered primitives go to ``out_primitive[j]`` (those of the map
+    blocks are left to :func:`pg_sim_ros.simulation.blocks.block_primitives`, from ``starts``, which
+    :class:`~pg_sim_ros.simulation.engine.PointEngine` calls next), and the shaft coordinates and mesh
     deflections to ``out_state[j]`` (on the tables only at the block's every ``stride``-th point; the other rows
     are left as they are), ``[q, q']`` to ``out_record[j]`` when it has rows. With ``use_tables``, block ``k`` uses map
     ``map_ids[k]`` (:func:`build_blocks`) when every mesh keeps ``threshold`` beyond its backlash at each of its
@@ -269,30 +267,35 @@ def advance(x, thetas, dthetas, dts, block, map_ids, use_tables, phi, g, obs_p, 
     shafts = shaft_idx.size
     order = 2 * system.f_w0.size
     observed = block // stride
+    blocks = thetas.size // block
     candidate = np.empty(size)
-    inner_s = np.empty((max(observed - 1, 1), states))
     now_p = np.empty(primitives)
     now_s = np.empty(states)
     record = out_record.shape[0] > 0
-    for k in range(thetas.size // block):
+    for k in range(blocks):
         first = k * block
         starts[k, :] = x
         fast = False
+        u = map_ids[k]
         if use_tables:
-            _observe_state(x, now_s, system, shaft_idx)
-            fast = _margin_ok(now_s[shafts:], thetas[first], system, threshold)
+            _observe_state_inline(x, out_state[first], system, shaft_idx)
+            fast = _margin_ok_inline(out_state[first, shafts:], thetas[first], system, threshold)
+        for i in range(observed - 1 if fast else 0):
+            j = first + (i + 1) * stride
+            for r in range(states):
+                acc = obs_s_g[u, i, r]
+                for c in range(nx):
+                    acc += obs_s[u, i, r, c] * x[c]
+                out_state[j, r] = acc
+            if not _margin_ok_inline(out_state[j, shafts:], thetas[j], system, threshold):
+                fast = False
+                break
         if fast:
-            u = map_ids[k]
-            for i in range(observed - 1):
-                for r in range(states):
-                    inner_s[i, r] = _affine(obs_s[u, i, r], obs_s_g[u, i, r], x, nx)
-                if not _margin_ok(inner_s[i, shafts:], thetas[first + (i + 1) * stride], system, threshold):
-                    fast = False
-                    break
-        if fast:
-            u = map_ids[k]
             for r in range(size):
-                candidate[r] = _affine(phi[u, r], g[u, r], x, nx)
+                acc = g[u, r]
+                for c in range(nx):
+                    acc += phi[u, r, c] * x[c]
+                candidate[r] = acc
             for s in range(primitives):
                 base = nx + s * order
                 for r in range(order):
@@ -300,32 +303,17 @@ def advance(x, thetas, dthetas, dts, block, map_ids, use_tables, phi, g, obs_p, 
                     for c in range(order):
                         acc += phi[u, nx + r, nx + c] * x[base + c]
                     candidate[base + r] += acc
-            _observe_state(candidate, now_s, system, shaft_idx)
+            _observe_state_inline(candidate, now_s, system, shaft_idx)
             end = thetas[first + block - 1] + dthetas[first + block - 1]
-            fast = _margin_ok(now_s[shafts:], end, system, threshold)
+            fast = _margin_ok_inline(now_s[shafts:], end, system, threshold)
         if fast:
-            u = map_ids[k]
-            _observe_primitives(x, now_p, system, order)
-            for s in range(primitives):
-                out_primitive[first, s] = now_p[s]
-            for i in range(block - 1):
-                for s in range(primitives):
-                    acc = _affine(obs_p[u, i, s], obs_p_g[u, i, s], x, nx)
-                    for c in range(order):
-                        acc += obs_p[u, i, 0, nx + c] * x[nx + s * order + c]
-                    out_primitive[first + i + 1, s] = acc
-            _observe_state(x, now_s, system, shaft_idx)
-            for i in range(observed):
-                row = now_s if i == 0 else inner_s[i - 1]
-                for r in range(states):
-                    out_state[first + i * stride, r] = row[r]
             for i in range(block):
                 out_fast[first + i] = True
             x[:] = candidate
         else:
             for i in range(block):
                 j = first + i
-                _observe_state(x, now_s, system, shaft_idx)
+                _observe_state_inline(x, now_s, system, shaft_idx)
                 for r in range(states):
                     out_state[j, r] = now_s[r]
                 if record:
@@ -336,6 +324,6 @@ def advance(x, thetas, dthetas, dts, block, map_ids, use_tables, phi, g, obs_p, 
                     out_primitive[j, s] = now_p[s]
                 out_fast[j] = False
                 general_steps(x, thetas[j], dthetas[j] / steps, steps, dts[j] / steps, general, system, index)
-        if _diverged(x, system, limit):
+        if _diverged_inline(x, system, limit):
             return DIVERGED, first + block
     return OK, thetas.size
