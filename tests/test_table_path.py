@@ -12,6 +12,7 @@ import pytest
 from pg_sim_ros.config import resolve_config
 from pg_sim_ros.simulation import general
 from pg_sim_ros.simulation.blocks import block_primitives
+from pg_sim_ros.simulation.engine import BlockStarts
 from pg_sim_ros.simulation.solver import Simulator
 
 #: Agreement with the reference, relative to the rounding scale of each quantity: for a primitive or an observed
@@ -167,3 +168,33 @@ def test_map_blocks_agree_with_the_reference(overrides: dict, fallback: bool) ->
     split = {key: np.concatenate([head[key], tail[key]]) for key in ("primitive", "state", "fast", "starts")}
     split["x"] = tail["x"]
     _assert_agree(split, ref, s.stride)
+
+
+def test_block_starts_match_a_list_of_every_start() -> None:
+    """The runs of block starts against a plain list of ``(point, state)`` under the engine's operations (runs
+    of blocks added, cut before a point, dropped before a start): the same last start at or before any point."""
+    rng = np.random.default_rng(7)
+    runs, plain = BlockStarts(), []
+    point = 0
+    for _ in range(300):
+        action = rng.integers(3)
+        if action == 0 or not plain:
+            step, count = int(rng.choice([1, 32])), int(rng.integers(1, 6))
+            states = rng.normal(size=(count, 3))
+            runs.add(point, step, states)
+            plain += [(point + i * step, states[i]) for i in range(count)]
+            point += step * count
+        elif action == 1:
+            point = int(rng.integers(plain[0][0], point + 1))
+            runs.keep_before(point)
+            plain = [item for item in plain if item[0] < point]
+        else:
+            start = plain[int(rng.integers(len(plain)))][0]
+            runs.drop_before(start)
+            plain = [item for item in plain if item[0] >= start]
+        for probe in range(max(plain[0][0] - 2, 0) if plain else 0, point + 3):
+            expected = next((item for item in reversed(plain) if item[0] <= probe), None)
+            got = runs.last_at(probe)
+            assert (got is None) == (expected is None)
+            if got is not None:
+                assert got[0] == expected[0] and np.array_equal(got[1], expected[1])

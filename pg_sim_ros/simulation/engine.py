@@ -16,7 +16,6 @@ and RK4 integrates the rest, so a change takes effect at that point whatever pat
 
 from __future__ import annotations
 
-import bisect
 import math
 import time
 from dataclasses import dataclass
@@ -203,6 +202,45 @@ class PointBuffer:
         self._store = store
 
 
+class BlockStarts:
+    """The states at the block starts held (for rewinds), in point order, as runs: a run ``(first, step,
+    states)`` holds ``states[i]``, the state at the start of point ``first + i step`` (one run per integration
+    call instead of a Python object per block)."""
+
+    def __init__(self) -> None:
+        self._runs: list[tuple[int, int, NDArray[np.float64]]] = []
+
+    def add(self, first: int, step: int, states: NDArray[np.float64]) -> None:
+        """Starts at the points ``first + i step`` (after every start held) with the states ``states[i]``."""
+        if len(states):
+            self._runs.append((first, step, states))
+
+    def last_at(self, point: int) -> tuple[int, NDArray[np.float64]] | None:
+        """The last start at or before ``point`` and its state, None without one."""
+        for first, step, states in reversed(self._runs):
+            if first <= point:
+                i = min((point - first) // step, len(states) - 1)
+                return first + i * step, states[i]
+        return None
+
+    def keep_before(self, point: int) -> None:
+        """Forget the starts at or after ``point``."""
+        while self._runs and self._runs[-1][0] >= point:
+            self._runs.pop()
+        if self._runs:
+            first, step, states = self._runs[-1]
+            self._runs[-1] = (first, step, states[:-(-(point - first) // step)])
+
+    def drop_before(self, point: int) -> None:
+        """Forget the starts before ``point`` (a start held)."""
+        while len(self._runs) > 1 and self._runs[1][0] <= point:
+            self._runs.pop(0)
+        if self._runs and self._runs[0][0] < point:
+            first, step, states = self._runs[0]
+            skip = (point - first) // step
+            self._runs[0] = (first + skip * step, step, states[skip:])
+
+
 class PointEngine:
     """Integrates internal points and holds their outputs (module notes).
 
@@ -221,7 +259,7 @@ class PointEngine:
         self.buffer_first = 0                 # global index of the first point held
         self.points = PointBuffer(len(segment.setup.layout.channel_names), segment.setup.states,
                                   2 * segment.model.dof)
-        self.starts: list[tuple[int, NDArray[np.float64]]] = []   # (point, state at its start) for rewinds
+        self.starts = BlockStarts()
         self.segments: list[Segment] = [segment]
         self.table_build_seconds = 0.0
         self.on_divergence = lambda point: f"simulation diverged after point {point}"
@@ -309,7 +347,7 @@ class PointEngine:
         if use_tables:
             block_primitives(rows["fast"][::block], map_ids, starts, tables[2], tables[3], block,
                              2 * segment.model.dof, 2 * s.system.f_w0.size, primitives)
-        self.starts += [(self.computed + k * block, starts[k]) for k in range(count // block)]
+        self.starts.add(self.computed, block, starts)
         self.x = x
         self.computed += count
         carrier, carrier_hz = segment.motion.carrier(times)
@@ -358,16 +396,19 @@ class PointEngine:
         point's; returns its global index."""
         held = np.flatnonzero(self.t <= time_s + 1e-12 * max(1.0, abs(time_s)))
         point = self.buffer_first + int(held[-1]) if held.size else self.buffer_first
-        start, state = next(item for item in reversed(self.starts) if item[0] <= point)
+        found = self.starts.last_at(point)
+        if found is None:
+            raise LookupError(f"no block start at or before point {point}")
+        start, state = found
         keep = point - self.buffer_first
         self.x = state.copy()
         self.computed = start
         self.points.truncate(start - self.buffer_first)
-        self.starts = [item for item in self.starts if item[0] < start]
+        self.starts.keep_before(start)
         if point > start:
             self._integrate(point - start, 1, False, False)
         self.points.truncate(keep)
-        self.starts.append((point, self.x.copy()))
+        self.starts.add(point, 1, self.x.copy()[None, :])
         return point
 
     def start_segment(self, segment: Segment, state: NDArray[np.float64]) -> None:
@@ -376,7 +417,8 @@ class PointEngine:
         self.segment = segment
         self.x = state.copy()
         self.segments.append(segment)
-        self.starts = [item for item in self.starts if item[0] < segment.first] + [(segment.first, state.copy())]
+        self.starts.keep_before(segment.first)
+        self.starts.add(segment.first, 1, state.copy()[None, :])
         self.points.reshape(len(segment.setup.layout.channel_names), segment.setup.states, 2 * segment.model.dof)
 
     def restart_channels(self) -> None:
@@ -388,12 +430,13 @@ class PointEngine:
         """Forget the points before ``before_s`` (and the segments and block starts no longer needed); the
         buffer keeps starting at a block start, from which any point held can be integrated again."""
         limit = self.buffer_first + int(np.searchsorted(self.t, before_s))
-        usable = bisect.bisect_right(self.starts, limit, key=lambda item: item[0])   # starts in point order
-        drop = (self.starts[usable - 1][0] if usable else self.buffer_first) - self.buffer_first
-        if drop > 0:
-            self.points.drop(drop)
-            self.buffer_first += drop
-        del self.starts[:max(usable - 1, 0)]
+        found = self.starts.last_at(limit)
+        if found is not None:
+            self.starts.drop_before(found[0])
+            drop = found[0] - self.buffer_first
+            if drop > 0:
+                self.points.drop(drop)
+                self.buffer_first += drop
         while len(self.segments) > 1 and self.segments[1].motion.t0 <= before_s:
             self.segments.pop(0)
 
