@@ -25,6 +25,11 @@ Measures, on ``resolve_config("paper")`` (fractal TVMS set A, pit, backlash, 12.
 Timings: the production RTF is the median of ``--rtf-runs`` runs, solve_ivp the best of ``--ivp-runs`` (which
 favours solve_ivp).
 
+``--map-path REF`` measures instead the constant-speed map path side by side with the commit ``REF`` (checked out
+into a temporary git worktree): in fresh processes, alternating versions ``--rtf-runs`` times (best kept), the CPU
+seconds of 30 ``advance(1280)`` (3 s simulated, after 0.5 s) at 800 and 1234 r/min, of the map path's kernels
+(``general.advance`` and, where it exists, ``blocks.block_primitives``) and of the whole ``advance``.
+
 Every timed part runs on one core (NUMBA_NUM_THREADS=1 and the BLAS thread variables are set before numpy and
 numba are imported, and the process is pinned to one CPU; the table build therefore runs single-threaded as
 well). The last line printed is the claim with the measured numbers. Run with the venv python:
@@ -40,9 +45,12 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMB
     os.environ[_var] = "1"          # one core: before numpy and numba are imported
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import platform  # noqa: E402
+import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
@@ -70,6 +78,63 @@ REFINED_NODES = 25           # tvms.piece_nodes of the converged reference (13 b
 IVP_RTOL = 1e-6
 ATOL_FRACTION = IVP_RTOL     # atol = this x the largest magnitude of the state group (see ivp_tolerances)
 IVP_SCAN = (1e-5, 3e-5, 1e-4, 3e-4, 1e-3)   # looser rtol (atol scaled alike): solve_ivp at our accuracy
+
+
+_MAP_PATH_CHILD = r"""
+import json, sys, time
+from pg_sim_ros.config import resolve_config
+from pg_sim_ros.simulation import engine, general
+from pg_sim_ros.simulation.solver import Simulator
+spent = [0.0]
+def timed(kernel):
+    def run(*args):
+        started = time.process_time()
+        out = kernel(*args)
+        spent[0] += time.process_time() - started
+        return out
+    return run
+general.advance = timed(general.advance)
+if hasattr(engine, "block_primitives"):
+    engine.block_primitives = timed(engine.block_primitives)
+sim = Simulator(resolve_config("paper", overrides={"operating.sun_speed_rpm": float(sys.argv[1])}))
+sim.advance(6400)
+spent[0] = 0.0
+started = time.process_time()
+for _ in range(30):
+    sim.advance(1280)
+print(json.dumps([spent[0], time.process_time() - started]))
+"""
+
+
+def map_path(baseline: str, runs: int) -> int:
+    """The ``--map-path`` comparison (module notes); prints a table and the claim."""
+    root = Path(__file__).resolve().parents[1]
+    with tempfile.TemporaryDirectory() as scratch:
+        other = Path(scratch) / "baseline"
+        subprocess.run(["git", "-C", str(root), "worktree", "add", "--detach", str(other), baseline], check=True,
+                       capture_output=True)
+        try:
+            best: dict[tuple[str, float], list[float]] = {}
+            for _ in range(runs):
+                for label, tree in (("baseline", other), ("current", root)):
+                    for rpm in (800.0, 1234.0):
+                        env = dict(os.environ, PYTHONPATH=str(tree))
+                        done = subprocess.run([sys.executable, "-c", _MAP_PATH_CHILD, str(rpm)], cwd=tree, env=env,
+                                              capture_output=True, text=True, timeout=1800, check=True)
+                        kernel, whole = json.loads(done.stdout.strip().splitlines()[-1])
+                        old = best.get((label, rpm), [math.inf, math.inf])
+                        best[(label, rpm)] = [min(old[0], kernel), min(old[1], whole)]
+        finally:
+            subprocess.run(["git", "-C", str(root), "worktree", "remove", "--force", str(other)], capture_output=True)
+    print(f"CPU s per 3 s simulated, best of {runs}, baseline {baseline}")
+    claims = []
+    for rpm in (800.0, 1234.0):
+        (bk, bw), (ck, cw) = best[("baseline", rpm)], best[("current", rpm)]
+        print(f"{rpm:6.0f} r/min  map path {bk:.4f} -> {ck:.4f} s (x{bk / ck:.2f})   whole advance {bw:.4f} -> "
+              f"{cw:.4f} s (x{bw / cw:.2f})")
+        claims.append(f"{rpm:.0f} r/min map path x{bk / ck:.2f}, solver x{bw / cw:.2f}")
+    print("map path against " + baseline + ": " + ", ".join(claims))
+    return 0
 
 
 def rel_rms(a: NDArray[np.float64], ref: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -193,7 +258,10 @@ def main() -> int:
     parser.add_argument("--settle", type=float, default=0.2, help="s before the accuracy window")
     parser.add_argument("--window", type=float, default=0.5, help="accuracy window (s)")
     parser.add_argument("--ivp-ms", type=float, default=40.0, help="solve_ivp window (ms of simulated time)")
+    parser.add_argument("--map-path", metavar="REF", help="only the map path, side by side with commit REF")
     args = parser.parse_args()
+    if args.map_path:
+        return map_path(args.map_path, args.rtf_runs)
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     numba.set_num_threads(1)

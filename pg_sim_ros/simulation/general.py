@@ -246,7 +246,8 @@ def advance(x, thetas, dthetas, dts, block, map_ids, use_tables, phi, g, obs_p, 
     (s), in ``steps`` RK4 steps that divide both evenly (a speed that varies is taken as constant within a
     point). At each point off the maps the filtered primitives go to ``out_primitive[j]`` (those of the map
     blocks are left to :func:`pg_sim_ros.simulation.blocks.block_primitives`, from ``starts``, which
-    :class:`~pg_sim_ros.simulation.engine.PointEngine` calls next), and the shaft coordinates and mesh
+    :class:`~pg_sim_ros.simulation.engine.PointEngine` calls next: ``obs_p`` and ``obs_p_g`` are not read
+    here), and the shaft coordinates and mesh
     deflections to ``out_state[j]`` (on the tables only at the block's every ``stride``-th point; the other rows
     are left as they are), ``[q, q']`` to ``out_record[j]`` when it has rows. With ``use_tables``, block ``k`` uses map
     ``map_ids[k]`` (:func:`build_blocks`) when every mesh keeps ``threshold`` beyond its backlash at each of its
