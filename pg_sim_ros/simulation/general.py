@@ -48,13 +48,18 @@ _local, _step_parts, _worn_deflection = (nb.njit(inline="always", **_JIT)(f.py_f
 
 
 class GeneralIndex(NamedTuple):
-    """The index arrays of a :class:`~pg_sim_ros.simulation.integrator.KernelSystem` as unsigned integers.
+    """The sparse rows of a :class:`~pg_sim_ros.simulation.integrator.KernelSystem` with unsigned indices, and
+    ``A0`` as entries taken row by row in turn.
 
     numba guards every access through a signed index loaded from memory against a negative (wrapped) index,
     which keeps LLVM from vectorising the sparse dot products: unsigned indices halve the cost of
-    ``A0 [q; q']`` on the paper set."""
+    ``A0 [q; q']`` on the paper set. Row by row (CSR), each row's sum is one chain of dependent additions (5.6
+    entries a row on the paper set); the entries in turn (the first of every row, then the second, ...) keep
+    the additions of consecutive entries independent, which cuts the product's cost by another third."""
 
-    a_idx: NDArray[np.uint32]      #: CSR column indices of A0
+    a_row: NDArray[np.uint32]      #: state index ``n + i`` of each entry's row, rows in turn
+    a_col: NDArray[np.uint32]      #: its column
+    a_val: NDArray[np.float64]     #: its value
     mesh_q: NDArray[np.uint32]     #: (2N, k) state index of each mesh row's coordinates
     mesh_rate: NDArray[np.uint32]  #: (2N, k) state index of their rates (``n + mesh_q``)
 
@@ -71,7 +76,10 @@ class GeneralWork(NamedTuple):
 def general_index(system: KernelSystem) -> GeneralIndex:
     """The :class:`GeneralIndex` of ``system``."""
     n = system.force.size
-    return GeneralIndex(a_idx=system.a_idx.astype(np.uint32), mesh_q=system.mesh_idx.astype(np.uint32),
+    rows = np.repeat(np.arange(n), np.diff(system.a_ptr))
+    turn = np.lexsort((rows, np.arange(rows.size) - system.a_ptr[rows]))   # by place in the row, then row
+    return GeneralIndex(a_row=(n + rows[turn]).astype(np.uint32), a_col=system.a_idx[turn].astype(np.uint32),
+                        a_val=system.a_val[turn].copy(), mesh_q=system.mesh_idx.astype(np.uint32),
                         mesh_rate=(n + system.mesh_idx).astype(np.uint32))
 
 
@@ -107,7 +115,7 @@ def _stiffness(system, piece, local, out):  # type: ignore[no-untyped-def]
 def _stage(x, dx, k_row, sin_mesh, cos_mesh, piece, local, system, index, forces):  # type: ignore[no-untyped-def]
     """``dx = F(x)`` in ``NONLINEAR`` mode (:func:`pg_sim_ros.simulation.integrator.rhs`, the same terms) with
     the stiffnesses ``k_row`` and the mesh phase's sine and cosine given."""
-    a_ptr, a_idx, a_val, f0 = system.a_ptr, index.a_idx, system.a_val, system.force
+    a_row, a_col, a_val, f0 = index.a_row, index.a_col, index.a_val, system.force
     mesh_q, mesh_rate, mesh_val, mesh_val_m = index.mesh_q, index.mesh_rate, system.mesh_val, system.mesh_val_m
     amp, phase_sin, phase_cos = system.amp, system.phase_sin, system.phase_cos
     damping, half_backlash = system.damping, system.half_backlash
@@ -116,10 +124,9 @@ def _stage(x, dx, k_row, sin_mesh, cos_mesh, piece, local, system, index, forces
     worn = system.wear.shape[0] > 0
     for i in range(n):
         dx[i] = x[n + i]
-        acc = f0[i]
-        for k in range(a_ptr[i], a_ptr[i + 1]):
-            acc += a_val[k] * x[a_idx[k]]
-        dx[n + i] = acc
+        dx[n + i] = f0[i]
+    for k in range(a_val.size):
+        dx[a_row[k]] += a_val[k] * x[a_col[k]]
     nonzero = mesh_q.shape[1]
     for j in range(mesh_q.shape[0]):
         delta = amp[j] * (sin_mesh * phase_cos[j] + cos_mesh * phase_sin[j])
