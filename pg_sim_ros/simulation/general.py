@@ -62,6 +62,7 @@ class GeneralIndex(NamedTuple):
     a_val: NDArray[np.float64]     #: its value
     mesh_q: NDArray[np.uint32]     #: (2N, k) state index of each mesh row's coordinates
     mesh_rate: NDArray[np.uint32]  #: (2N, k) state index of their rates (``n + mesh_q``)
+    coef: NDArray[np.float64]      #: (S, d, 2N) the stiffness series ``system.coef``, meshes side by side
 
 
 class GeneralWork(NamedTuple):
@@ -80,7 +81,8 @@ def general_index(system: KernelSystem) -> GeneralIndex:
     turn = np.lexsort((rows, np.arange(rows.size) - system.a_ptr[rows]))   # by place in the row, then row
     return GeneralIndex(a_row=(n + rows[turn]).astype(np.uint32), a_col=system.a_idx[turn].astype(np.uint32),
                         a_val=system.a_val[turn].copy(), mesh_q=system.mesh_idx.astype(np.uint32),
-                        mesh_rate=(n + system.mesh_idx).astype(np.uint32))
+                        mesh_rate=(n + system.mesh_idx).astype(np.uint32),
+                        coef=np.ascontiguousarray(system.coef.transpose(1, 2, 0)))
 
 
 def general_work(system: KernelSystem) -> GeneralWork:
@@ -92,23 +94,23 @@ def general_work(system: KernelSystem) -> GeneralWork:
 
 
 @nb.njit(inline="always", **_JIT)
-def _stiffness(system, piece, local, out):  # type: ignore[no-untyped-def]
+def _stiffness(index, piece, local, out):  # type: ignore[no-untyped-def]
     """``out[j] = k_j`` (N/m) of every mesh on ``piece`` at ``local`` in [-1, 1]; ``out[meshes:]`` scratch."""
-    c = system.coef
-    meshes = c.shape[0]
+    c = index.coef[piece]
+    meshes = c.shape[1]
     b1 = out
     b2 = out[meshes:]
     for j in range(meshes):
         b1[j] = 0.0
         b2[j] = 0.0
     two_x = 2.0 * local
-    for k in range(c.shape[2] - 1, 0, -1):
+    for k in range(c.shape[0] - 1, 0, -1):
         for j in range(meshes):
-            b0 = two_x * b1[j] - b2[j] + c[j, piece, k]
+            b0 = two_x * b1[j] - b2[j] + c[k, j]
             b2[j] = b1[j]
             b1[j] = b0
     for j in range(meshes):
-        out[j] = local * b1[j] - b2[j] + c[j, piece, 0]
+        out[j] = local * b1[j] - b2[j] + c[0, j]
 
 
 @nb.njit(inline="always", **_JIT)
@@ -168,9 +170,9 @@ def _fused_step(x, theta, wrapped, span, hs, piece, work, system, index):  # typ
     local0 = _local(system, piece, wrapped)
     local1 = _local(system, piece, wrapped + half)
     local2 = _local(system, piece, wrapped + span)
-    _stiffness(system, piece, local0, stiff[0])
-    _stiffness(system, piece, local1, stiff[1])
-    _stiffness(system, piece, local2, stiff[2])
+    _stiffness(index, piece, local0, stiff[0])
+    _stiffness(index, piece, local1, stiff[1])
+    _stiffness(index, piece, local2, stiff[2])
     s1, c1 = math.sin(zp * (theta + half)), math.cos(zp * (theta + half))
     _stage(x, k1, stiff[0], math.sin(zp * theta), math.cos(zp * theta), piece, local0, system, index, forces)
     for i in range(size):

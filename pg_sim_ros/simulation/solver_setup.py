@@ -164,7 +164,7 @@ class SolverSetup:
 
     @functools.cached_property
     def general_index(self) -> general.GeneralIndex:
-        """The unsigned index arrays of :attr:`system` for the general path."""
+        """The sparse rows and stiffness series of :attr:`system` as the general path reads them."""
         return general.general_index(self.system)
 
     @classmethod
