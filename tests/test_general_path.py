@@ -62,7 +62,8 @@ def test_runup_agrees_with_rk4_at_a_quarter_step() -> None:
     reference = _runup(**{"solver.substeps": 4 * round(default.substeps)})
     error = _rel_rms(_runup(), reference)
     assert np.all(error < TOLERANCE), error
-    # the check can fail: one RK4 step per point (2.6 rad on the top mode) is outside it (1.5e-3 to 2.5e-3)
+    # the check can fail: two RK4 steps per point (1.32 rad per step on the top mode, the points 19.5 us apart
+    # along the schedule) are outside it (1.5e-3 to 2.5e-3)
     coarse = _rel_rms(_runup(**{"solver.max_phase_per_step": 2.5}), reference)
     assert np.all(coarse > TOLERANCE), coarse
 

@@ -8,13 +8,18 @@ right-hand side, the steps split at the same contact events), so the two agree t
 work per step:
 
 - *Three stiffness evaluations per step instead of four* (the two middle stages share the angle), the
-  Chebyshev series of all meshes side by side.
+  Chebyshev series of all meshes side by side (their coefficients stored mesh-innermost, :class:`GeneralIndex`).
 - *No calls that pass the system by value:* the stage and the helpers are inlined (a call passing the
   :class:`~pg_sim_ros.simulation.integrator.KernelSystem` costs about 0.2 us, a fifth of a stage), and the
-  sparse rows are read through unsigned indices (:class:`GeneralIndex`).
+  sparse rows are read through unsigned indices, ``A0``'s entries taken row by row in turn
+  (:class:`GeneralIndex`).
 
-Taking the filters out of the stages (RK4 on a linear time-invariant cascade is exactly a linear map of its
-state and of the four stage inputs) was measured too: the dense map costs as much as the sections' own stages.
+Taking the filters out of the stages was measured too and does not pay: RK4 on the linear time-invariant
+cascade is exactly a linear map of its state and of the four stage inputs, and that dense map costs as much as
+the sections' own stages; advancing each cascade exactly instead (the exponential of the cascade and the
+responses to the quadratic through the stage inputs) is more accurate (filtered primitives 1.2-1.5e-3 RMS
+against RK4 at a quarter step, RK4 1.9-2.4e-3) but no cheaper either (70 states through a block triangular
+10 x 10 map and 3 input gains per step: 0.7 us, as much as the four stages of the sections).
 
 :func:`advance` integrates a run of internal points: block by block through the transition maps where every
 mesh keeps its contact margin, by :func:`general_steps` elsewhere.
