@@ -8,13 +8,18 @@ right-hand side, the steps split at the same contact events), so the two agree t
 work per step:
 
 - *Three stiffness evaluations per step instead of four* (the two middle stages share the angle), the
-  Chebyshev series of all meshes side by side.
+  Chebyshev series of all meshes side by side (their coefficients stored mesh-innermost, :class:`GeneralIndex`).
 - *No calls that pass the system by value:* the stage and the helpers are inlined (a call passing the
   :class:`~pg_sim_ros.simulation.integrator.KernelSystem` costs about 0.2 us, a fifth of a stage), and the
-  sparse rows are read through unsigned indices (:class:`GeneralIndex`).
+  sparse rows are read through unsigned indices, ``A0``'s entries taken row by row in turn
+  (:class:`GeneralIndex`).
 
-Taking the filters out of the stages (RK4 on a linear time-invariant cascade is exactly a linear map of its
-state and of the four stage inputs) was measured too: the dense map costs as much as the sections' own stages.
+Taking the filters out of the stages was measured too and does not pay: RK4 on the linear time-invariant
+cascade is exactly a linear map of its state and of the four stage inputs, and that dense map costs as much as
+the sections' own stages; advancing each cascade exactly instead (the exponential of the cascade and the
+responses to the quadratic through the stage inputs) is more accurate (filtered primitives 1.2-1.5e-3 RMS
+against RK4 at a quarter step, RK4 1.9-2.4e-3) but no cheaper either (70 states through a block triangular
+10 x 10 map and 3 input gains per step: 0.7 us, as much as the four stages of the sections).
 
 :func:`advance` integrates a run of internal points: block by block through the transition maps where every
 mesh keeps its contact margin, by :func:`general_steps` elsewhere.
@@ -48,15 +53,21 @@ _local, _step_parts, _worn_deflection = (nb.njit(inline="always", **_JIT)(f.py_f
 
 
 class GeneralIndex(NamedTuple):
-    """The index arrays of a :class:`~pg_sim_ros.simulation.integrator.KernelSystem` as unsigned integers.
+    """The sparse rows of a :class:`~pg_sim_ros.simulation.integrator.KernelSystem` with unsigned indices, and
+    ``A0`` as entries taken row by row in turn.
 
     numba guards every access through a signed index loaded from memory against a negative (wrapped) index,
     which keeps LLVM from vectorising the sparse dot products: unsigned indices halve the cost of
-    ``A0 [q; q']`` on the paper set."""
+    ``A0 [q; q']`` on the paper set. Row by row (CSR), each row's sum is one chain of dependent additions (5.6
+    entries a row on the paper set); the entries in turn (the first of every row, then the second, ...) keep
+    the additions of consecutive entries independent, which cuts the product's cost by another third."""
 
-    a_idx: NDArray[np.uint32]      #: CSR column indices of A0
+    a_row: NDArray[np.uint32]      #: state index ``n + i`` of each entry's row, rows in turn
+    a_col: NDArray[np.uint32]      #: its column
+    a_val: NDArray[np.float64]     #: its value
     mesh_q: NDArray[np.uint32]     #: (2N, k) state index of each mesh row's coordinates
     mesh_rate: NDArray[np.uint32]  #: (2N, k) state index of their rates (``n + mesh_q``)
+    coef: NDArray[np.float64]      #: (S, d, 2N) the stiffness series ``system.coef``, meshes side by side
 
 
 class GeneralWork(NamedTuple):
@@ -71,8 +82,12 @@ class GeneralWork(NamedTuple):
 def general_index(system: KernelSystem) -> GeneralIndex:
     """The :class:`GeneralIndex` of ``system``."""
     n = system.force.size
-    return GeneralIndex(a_idx=system.a_idx.astype(np.uint32), mesh_q=system.mesh_idx.astype(np.uint32),
-                        mesh_rate=(n + system.mesh_idx).astype(np.uint32))
+    rows = np.repeat(np.arange(n), np.diff(system.a_ptr))
+    turn = np.lexsort((rows, np.arange(rows.size) - system.a_ptr[rows]))   # by place in the row, then row
+    return GeneralIndex(a_row=(n + rows[turn]).astype(np.uint32), a_col=system.a_idx[turn].astype(np.uint32),
+                        a_val=system.a_val[turn].copy(), mesh_q=system.mesh_idx.astype(np.uint32),
+                        mesh_rate=(n + system.mesh_idx).astype(np.uint32),
+                        coef=np.ascontiguousarray(system.coef.transpose(1, 2, 0)))
 
 
 def general_work(system: KernelSystem) -> GeneralWork:
@@ -84,30 +99,30 @@ def general_work(system: KernelSystem) -> GeneralWork:
 
 
 @nb.njit(inline="always", **_JIT)
-def _stiffness(system, piece, local, out):  # type: ignore[no-untyped-def]
+def _stiffness(index, piece, local, out):  # type: ignore[no-untyped-def]
     """``out[j] = k_j`` (N/m) of every mesh on ``piece`` at ``local`` in [-1, 1]; ``out[meshes:]`` scratch."""
-    c = system.coef
-    meshes = c.shape[0]
+    c = index.coef[piece]
+    meshes = c.shape[1]
     b1 = out
     b2 = out[meshes:]
     for j in range(meshes):
         b1[j] = 0.0
         b2[j] = 0.0
     two_x = 2.0 * local
-    for k in range(c.shape[2] - 1, 0, -1):
+    for k in range(c.shape[0] - 1, 0, -1):
         for j in range(meshes):
-            b0 = two_x * b1[j] - b2[j] + c[j, piece, k]
+            b0 = two_x * b1[j] - b2[j] + c[k, j]
             b2[j] = b1[j]
             b1[j] = b0
     for j in range(meshes):
-        out[j] = local * b1[j] - b2[j] + c[j, piece, 0]
+        out[j] = local * b1[j] - b2[j] + c[0, j]
 
 
 @nb.njit(inline="always", **_JIT)
 def _stage(x, dx, k_row, sin_mesh, cos_mesh, piece, local, system, index, forces):  # type: ignore[no-untyped-def]
     """``dx = F(x)`` in ``NONLINEAR`` mode (:func:`pg_sim_ros.simulation.integrator.rhs`, the same terms) with
     the stiffnesses ``k_row`` and the mesh phase's sine and cosine given."""
-    a_ptr, a_idx, a_val, f0 = system.a_ptr, index.a_idx, system.a_val, system.force
+    a_row, a_col, a_val, f0 = index.a_row, index.a_col, index.a_val, system.force
     mesh_q, mesh_rate, mesh_val, mesh_val_m = index.mesh_q, index.mesh_rate, system.mesh_val, system.mesh_val_m
     amp, phase_sin, phase_cos = system.amp, system.phase_sin, system.phase_cos
     damping, half_backlash = system.damping, system.half_backlash
@@ -116,10 +131,9 @@ def _stage(x, dx, k_row, sin_mesh, cos_mesh, piece, local, system, index, forces
     worn = system.wear.shape[0] > 0
     for i in range(n):
         dx[i] = x[n + i]
-        acc = f0[i]
-        for k in range(a_ptr[i], a_ptr[i + 1]):
-            acc += a_val[k] * x[a_idx[k]]
-        dx[n + i] = acc
+        dx[n + i] = f0[i]
+    for k in range(a_val.size):
+        dx[a_row[k]] += a_val[k] * x[a_col[k]]
     nonzero = mesh_q.shape[1]
     for j in range(mesh_q.shape[0]):
         delta = amp[j] * (sin_mesh * phase_cos[j] + cos_mesh * phase_sin[j])
@@ -161,9 +175,9 @@ def _fused_step(x, theta, wrapped, span, hs, piece, work, system, index):  # typ
     local0 = _local(system, piece, wrapped)
     local1 = _local(system, piece, wrapped + half)
     local2 = _local(system, piece, wrapped + span)
-    _stiffness(system, piece, local0, stiff[0])
-    _stiffness(system, piece, local1, stiff[1])
-    _stiffness(system, piece, local2, stiff[2])
+    _stiffness(index, piece, local0, stiff[0])
+    _stiffness(index, piece, local1, stiff[1])
+    _stiffness(index, piece, local2, stiff[2])
     s1, c1 = math.sin(zp * (theta + half)), math.cos(zp * (theta + half))
     _stage(x, k1, stiff[0], math.sin(zp * theta), math.cos(zp * theta), piece, local0, system, index, forces)
     for i in range(size):
