@@ -330,3 +330,20 @@ def test_joint_state_cdr_is_rosbags_serialization(names: tuple[str, ...]) -> Non
     back = store.deserialize_cdr(ours, "sensor_msgs/msg/JointState")
     assert list(back.name) == list(names) and back.header.stamp.nanosec == stamp_ns % 1_000_000_000
     np.testing.assert_array_equal(back.effort, values[2])
+
+
+def test_writer_records_jazzy_definitions_and_type_hashes(tmp_path) -> None:
+    """The writer's small typestore gives the message definitions and RIHS01 hashes of rosbags' whole Jazzy store,
+    and a bag written with it carries them (what ros2 bag and Foxglove match the types by)."""
+    from pg_sim_ros.io.bags import JOINT_STATE, _writer_typestore
+
+    ours = _writer_typestore()
+    for msgtype in (MSGTYPE, JOINT_STATE):
+        assert ours.generate_msgdef(msgtype, ros_version=2) == TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+        assert ours.hash_rihs01(msgtype) == TYPESTORE.hash_rihs01(msgtype)
+    with ArrayStreamBagWriter(tmp_path / "bag", [ACC], joint_state_topics=["/pg_sim/shafts"]) as bag:
+        bag.write(ACC.topic, blocks(ACC, [4], seed=3)[0])
+    with AnyReader([tmp_path / "bag"], default_typestore=TYPESTORE) as reader:
+        digests = {c.msgtype: (c.digest, c.msgdef.data) for c in reader.connections}
+    assert digests == {m: (TYPESTORE.hash_rihs01(m), TYPESTORE.generate_msgdef(m, ros_version=2)[0])
+                       for m in (MSGTYPE, JOINT_STATE)}

@@ -34,6 +34,7 @@ import re
 import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -44,7 +45,8 @@ from numpy.typing import ArrayLike, NDArray
 from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.typesys.store import Typestore
 
 from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayout, check_layout, sample_time_ns,
                        stream_topic)
@@ -62,7 +64,36 @@ _TOPIC_RE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's "infinite" duration, as rosbag2 (Jazzy) writes it
 _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, _INFINITE,
                 _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+#: The ROS 2 Jazzy messages the writers record, as ``.msg`` fields (the definitions of common_interfaces and
+#: rcl_interfaces without their comments): the writers' typestore (:func:`_writer_typestore`) gives the same
+#: message definitions and RIHS01 type hashes as rosbags' Jazzy store (tested), which takes 16 times longer to
+#: load (0.22 s against 0.014 s of CPU), a fixed cost of every ``pgsim simulate``; the readers load the whole
+#: store when they first read.
+_WRITER_TYPES = {
+    "builtin_interfaces/msg/Time": "int32 sec\nuint32 nanosec",
+    "std_msgs/msg/Header": "builtin_interfaces/Time stamp\nstring frame_id",
+    "std_msgs/msg/MultiArrayDimension": "string label\nuint32 size\nuint32 stride",
+    "std_msgs/msg/MultiArrayLayout": "MultiArrayDimension[] dim\nuint32 data_offset",
+    MSGTYPE: "MultiArrayLayout layout\nfloat64[] data",
+    JOINT_STATE: "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort",
+}
+
+
+@cache
+def _writer_typestore() -> Typestore:
+    """A typestore of :data:`_WRITER_TYPES` only (what :class:`ArrayStreamBagWriter` records)."""
+    store = get_typestore(Stores.EMPTY)
+    types = {}
+    for name, fields in _WRITER_TYPES.items():
+        types.update(get_types_from_msg(fields, name))
+    store.register(types)
+    return store
+
+
+@cache
+def _reader_typestore() -> Typestore:
+    """rosbags' ROS 2 Jazzy typestore (every common_interfaces type), for reading any bag."""
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 @dataclass(frozen=True)
@@ -324,13 +355,13 @@ class ArrayStreamBagWriter:
         self._lock = WriterLock(self.path)  # a repair leaves the bag alone while this writer lives
         self._lock.acquire()
         self._writer: Writer | None = writer
-        self._connections = {topic: writer.add_connection(topic, MSGTYPE, typestore=_TYPESTORE,
+        self._connections = {topic: writer.add_connection(topic, MSGTYPE, typestore=_writer_typestore(),
                                                           offered_qos_profiles=[_RELIABLE])
                              for topic in self._specs}
         for topic in joint_state_topics:
             if topic in self._connections or not _TOPIC_RE.fullmatch(topic):
                 raise ValueError(f"joint state topic {topic!r} repeats a topic or is not an absolute ROS name")
-            self._connections[topic] = writer.add_connection(topic, JOINT_STATE, typestore=_TYPESTORE,
+            self._connections[topic] = writer.add_connection(topic, JOINT_STATE, typestore=_writer_typestore(),
                                                              offered_qos_profiles=[_RELIABLE])
 
     @property
@@ -446,7 +477,7 @@ def read_joint_states(path: str | os.PathLike[str], topic: str) -> JointStates:
     stamps: list[int] = []
     rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
     names: tuple[str, ...] = ()
-    with AnyReader([Path(path)], default_typestore=_TYPESTORE) as reader:
+    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as reader:
         connections = [c for c in reader.connections if c.topic == topic and c.msgtype == JOINT_STATE]
         if not connections:
             raise ValueError(f"{path}: no {JOINT_STATE} topic {topic!r}")
@@ -504,7 +535,7 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         above (labels, sizes, strides, data length, column count); the counts in ``pg_sim_ros.streams`` disagree.
     """
     described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}"))
-    with AnyReader([Path(path)], default_typestore=_TYPESTORE) as reader:
+    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         if topics is not None:
             wanted = list(topics)
