@@ -63,6 +63,20 @@ def test_relative_times_stay_exact_after_ten_days_where_epoch_seconds_do_not() -
     assert sample_time_ns(0, 3, 3.0) == 10**9 and sample_time_ns(0, 1, 3.0) == 333_333_333
 
 
+@pytest.mark.parametrize("fs", [12800.0, 2e9, 4e9 / 3, 12800.3, 0.1, 44100.0, 1e-3])
+def test_sample_times_are_the_exactly_rounded_fraction(fs: float) -> None:
+    """Integer arithmetic equals rounding the exact fraction k 1e9 / fs (halves to even: fs 2e9 and 4e9 / 3 give
+    exact halves), from 0 to beyond 1e10 samples."""
+    from fractions import Fraction
+
+    ks = [0, 1, 2, 3, 5, 7, 11, 255, 256, 12_799, 10**6 + 1, 11_059_200_001, 2**40 + 3,
+          *np.random.default_rng(5).integers(0, 2**45, 200).tolist()]
+    ours = [sample_time_ns(7, k, fs) for k in ks]
+    assert ours == [7 + round(Fraction(k * 10**9) / Fraction(fs)) for k in ks]
+    if fs == 2e9:   # k / 2: 0.5 -> 0, 1.5 -> 2, 2.5 -> 2
+        assert [sample_time_ns(0, k, fs) for k in (1, 3, 5)] == [0, 2, 2]
+
+
 def test_sample_counter_counts_gaps_overlaps_and_off_grid_batches() -> None:
     counter = SampleCounter(FS)
     assert counter.admit(np.arange(0, BATCH) / FS) == 0

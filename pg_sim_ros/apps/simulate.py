@@ -38,7 +38,7 @@ from ..dynamics.model import DynamicModel
 from ..errors import ConfigError
 from ..io.bags import ArrayStreamBagWriter
 from ..io.contract import sample_time_ns
-from ..io.streams import ACCEL_TOPIC, SHAFTS_TOPIC, TRUTH_TOPIC, accel_spec, joint_values, run_metadata, truth_spec
+from ..io.streams import ACCEL_TOPIC, SHAFTS_TOPIC, TRUTH_TOPIC, accel_spec, joint_rows, run_metadata, truth_spec
 from ..simulation.chunk import SHAFT_CHANNELS, SimulationChunk
 from ..simulation.ground_truth import TRUTH_CHANNELS, GroundTruth
 from ..simulation.profiles import OperatingProfile, ProfileDriver
@@ -178,24 +178,23 @@ def simulate(sim: Simulator, duration: float | None = None, *, profile: Operatin
         # the solver advances a span of whole batches at a time (its per-call cost amortised); along a profile one
         # batch, so that each batch's shaft torques are those of the configuration in force for it
         span = batch if driver is not None else batch * max(1, _SPAN_SAMPLES // batch)
-        pending: list[tuple[SimulationChunk, np.ndarray]] = []
         while done < total:
-            if not pending:
-                chunk, truth_block = _advance(sim, driver, truth, min(span, total - done))
-                pending = [(chunk.rows(i, i + batch), truth_block[i:i + batch])
-                           for i in range(0, chunk.time.size, batch)][::-1]
-            chunk, truth_block = pending.pop()
-            done += chunk.time.size
-            acceleration, shaft = chunk.acceleration_block(), chunk.shaft_block()
+            chunk, truth_block = _advance(sim, driver, truth, min(span, total - done))
+            acceleration = chunk.acceleration_block()
+            firsts = np.arange(0, chunk.time.size, batch)
             if writer is not None:
-                stamp = sample_time_ns(start_ns, round(float(chunk.time[0]) * sim.sample_rate), sim.sample_rate)
-                writer.write(ACCEL_TOPIC, acceleration, stamp)
-                joints = joint_values(sim, chunk)
-                writer.write_joint_state(SHAFTS_TOPIC, stamp, joints.names, joints.positions, joints.velocities,
-                                         joints.efforts)
-                writer.write(TRUTH_TOPIC, truth_block, stamp)
+                names, positions, velocities, efforts = joint_rows(sim, chunk, firsts)
+                for row, first in enumerate(firsts.tolist()):
+                    last = first + batch
+                    stamp = sample_time_ns(start_ns, round(float(chunk.time[first]) * sim.sample_rate),
+                                           sim.sample_rate)
+                    writer.write(ACCEL_TOPIC, acceleration[first:last], stamp)
+                    writer.write_joint_state(SHAFTS_TOPIC, stamp, names, positions[row], velocities[row],
+                                             efforts[row])
+                    writer.write(TRUTH_TOPIC, truth_block[first:last], stamp)
             if npz is not None:
-                blocks.append((acceleration, shaft, truth_block))
+                blocks.append((acceleration, chunk.shaft_block(), truth_block))
+            done += chunk.time.size
             now = time.perf_counter()
             if progress is not None and (now - last_report > 0.5 or done == total):
                 last_report = now

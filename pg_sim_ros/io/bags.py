@@ -34,7 +34,7 @@ import re
 import struct
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cache
+from functools import cache, lru_cache, partial
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -42,7 +42,6 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -56,6 +55,11 @@ __all__ = ["ArrayStreamBagWriter", "JointStates", "StreamData", "StreamSpec", "a
            "joint_state_cdr", "read_array_streams", "read_custom_data", "read_joint_states", "segment_specs"]
 
 STREAMS_KEY = "pg_sim_ros.streams"
+#: zstd level of the MCAP chunks :class:`ArrayStreamBagWriter` writes (rosbags' own is zstd's default, 3). On a
+#: ``pgsim simulate`` bag (paper preset, 1234 r/min: accelerations, shafts, ground truth) level 1 compresses to
+#: 0.36 of the message bytes at 270 MB/s, level 3 to 0.33 at 110 MB/s: 10 % larger bags for 2.3 times less CPU
+#: (level 3 was a seventh of the recording's time). Any zstd reader decodes every level.
+ZSTD_LEVEL = 1
 MSGTYPE = "std_msgs/msg/Float64MultiArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 _LABELS = ("samples", "channels")
@@ -64,6 +68,9 @@ _TOPIC_RE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's "infinite" duration, as rosbag2 (Jazzy) writes it
 _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, _INFINITE,
                 _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
+#: PyYAML's safe loader, its C (LibYAML) version where built: the same documents 15 times faster (a bag's
+#: ``metadata.yaml`` with its custom data: 3 ms against 42 ms).
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 #: The ROS 2 Jazzy messages the writers record, as ``.msg`` fields (the definitions of common_interfaces and
 #: rcl_interfaces without their comments): the writers' typestore (:func:`_writer_typestore`) gives the same
 #: message definitions and RIHS01 type hashes as rosbags' Jazzy store (tested), which takes 16 times longer to
@@ -255,29 +262,51 @@ def array_message_cdr(array: NDArray[np.float64]) -> bytes:
     float64 data. It is about 20 times faster on a 256 x 4 block.
     """
     n, cols = array.shape
+    return _array_head(n, cols) + np.ascontiguousarray(array, dtype="<f8").tobytes()
+
+
+@lru_cache(maxsize=256)
+def _array_head(n: int, cols: int) -> bytes:
+    """Everything of :func:`array_message_cdr` before the data (the same for every block of a shape)."""
     head = struct.pack("<4sI", _CDR_LE, 2) + _dimension_cdr(_LABELS[0], n, n * cols) + \
         _dimension_cdr(_LABELS[1], cols, cols) + struct.pack("<II", 0, n * cols)
-    padding = b"\x00" * (-(len(head) - len(_CDR_LE)) % 8)
-    return head + padding + np.ascontiguousarray(array, dtype="<f8").tobytes()
+    return head + b"\x00" * (-(len(head) - len(_CDR_LE)) % 8)
 
 
-def joint_state_cdr(stamp_ns: int, names: Sequence[str], positions: Sequence[float], velocities: Sequence[float],
-                    efforts: Sequence[float]) -> bytes:
+def joint_state_cdr(stamp_ns: int, names: Sequence[str], positions: ArrayLike, velocities: ArrayLike,
+                    efforts: ArrayLike) -> bytes:
     """The CDR serialization of a ``sensor_msgs/msg/JointState`` with header stamp ``stamp_ns`` and an empty frame
     id, byte for byte what rosbags' ``serialize_cdr`` writes (tested), built directly as
     :func:`array_message_cdr` is: every field aligned to its size counted from after the encapsulation header
     (strings as uint32 length with the NUL, then the bytes; sequences as uint32 count, doubles from an 8-byte
-    boundary, none for an empty one). About 10 times faster than the generic serializer for the shaft stream's messages."""
-    out = bytearray(struct.pack("<iI", int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000)))
+    boundary, none for an empty one). About 10 times faster than the generic serializer for the shaft stream's
+    messages; everything but the stamp and the values depends on the names only and is built once per names."""
+    fields = [np.asarray(values, dtype="<f8").reshape(-1) for values in (positions, velocities, efforts)]
+    gaps = _joint_state_gaps(tuple(names), tuple(values.size for values in fields))
+    out = [_CDR_LE, struct.pack("<iI", int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000))]
+    for gap, values in zip(gaps, fields):
+        out += (gap, values.tobytes())
+    return b"".join(out)
+
+
+@lru_cache(maxsize=64)
+def _joint_state_gaps(names: tuple[str, ...], sizes: tuple[int, int, int]) -> tuple[bytes, bytes, bytes]:
+    """The bytes of a JointState between its stamp and its positions, and before its velocities and efforts
+    (frame id, names, sequence counts and paddings), for these names and sequence lengths."""
+    out = bytearray(8)   # the stamp
     out += _string_cdr("", len(out))
     out += b"\x00" * (-len(out) % 4) + struct.pack("<I", len(names))
     for name in names:
         out += _string_cdr(name, len(out))
-    for values in (positions, velocities, efforts):
-        out += b"\x00" * (-len(out) % 4) + struct.pack("<I", len(values))
-        if len(values):   # an empty sequence has no element to align
-            out += b"\x00" * (-len(out) % 8) + np.asarray(values, dtype="<f8").tobytes()
-    return _CDR_LE + bytes(out)
+    gaps, mark = [], 8
+    for size in sizes:
+        out += b"\x00" * (-len(out) % 4) + struct.pack("<I", size)
+        if size:   # an empty sequence has no element to align
+            out += b"\x00" * (-len(out) % 8)
+        gaps.append(bytes(out[mark:]))
+        out += bytes(8 * size)
+        mark = len(out)
+    return gaps[0], gaps[1], gaps[2]
 
 
 def _string_cdr(text: str, offset: int) -> bytes:
@@ -352,6 +381,8 @@ class ArrayStreamBagWriter:
         if compress:
             writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         writer.open()
+        if compress and getattr(writer.storage, "compression", "") == "zstd":   # rosbags' MCAP storage: its level
+            writer.storage.compressor = partial(writer.storage.compressor, level=ZSTD_LEVEL)
         self._lock = WriterLock(self.path)  # a repair leaves the bag alone while this writer lives
         self._lock.acquire()
         self._writer: Writer | None = writer
@@ -477,6 +508,8 @@ def read_joint_states(path: str | os.PathLike[str], topic: str) -> JointStates:
     stamps: list[int] = []
     rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
     names: tuple[str, ...] = ()
+    from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when reading only
+
     with AnyReader([Path(path)], default_typestore=_reader_typestore()) as reader:
         connections = [c for c in reader.connections if c.topic == topic and c.msgtype == JOINT_STATE]
         if not connections:
@@ -506,7 +539,7 @@ def read_custom_data(path: str | os.PathLike[str]) -> dict[str, str]:
     FileNotFoundError
         If ``path/metadata.yaml`` does not exist.
     """
-    info = yaml.safe_load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"))
+    info = yaml.load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"), Loader=_SAFE_LOADER)  # noqa: S506
     return {str(k): str(v) for k, v in (info["rosbag2_bagfile_information"].get("custom_data") or {}).items()}
 
 
@@ -534,6 +567,8 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         A requested topic is missing or of another type; a message's layout is not the samples/channels layout
         above (labels, sizes, strides, data length, column count); the counts in ``pg_sim_ros.streams`` disagree.
     """
+    from rosbags.highlevel import AnyReader
+
     described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}"))
     with AnyReader([Path(path)], default_typestore=_reader_typestore()) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}

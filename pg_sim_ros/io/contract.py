@@ -44,7 +44,7 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from fractions import Fraction
+from functools import lru_cache
 
 __all__ = ["CONTRACT_VERSION", "INFO_ROLE", "LEGACY_CONTRACT", "StreamInfo", "StreamLayout", "check_layout",
            "info_topic", "sample_time_ns", "segment_id", "stream_topic"]
@@ -214,7 +214,16 @@ def sample_time_ns(start_ns: int, k: int, fs: float) -> int:
     >>> sample_time_ns(1_790_000_000_000_000_000, 11_059_200_000, 12800.0)  # 10 days and 0 ns after the start
     1790864000000000000
     """
-    return start_ns + round(Fraction(int(k) * _NS_PER_S) / Fraction(fs))
+    numerator, denominator = _rate_ratio(fs)   # fs = numerator / denominator exactly
+    quotient, remainder = divmod(int(k) * _NS_PER_S * denominator, numerator)
+    twice = 2 * remainder
+    return start_ns + quotient + int(twice > numerator or (twice == numerator and quotient % 2 == 1))
+
+
+@lru_cache(maxsize=64)
+def _rate_ratio(fs: float) -> tuple[int, int]:
+    """The exact fraction of a float rate (Hz), in lowest terms."""
+    return float(fs).as_integer_ratio()
 
 
 def segment_id(source: str, start_ns: int) -> str:

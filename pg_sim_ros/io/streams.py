@@ -33,6 +33,9 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+from numpy.typing import NDArray
+
 from ..simulation.chunk import SimulationChunk
 from ..simulation.ground_truth import TRUTH_CHANNELS, TRUTH_UNITS
 from ..simulation.solver import Simulator
@@ -40,7 +43,7 @@ from .bags import StreamSpec
 from .contract import INFO_ROLE, segment_id
 
 __all__ = ["ACCEL_TOPIC", "SHAFTS_TOPIC", "STREAM_INFO_TOPIC", "TRUTH_TOPIC", "JointValues", "accel_spec",
-           "joint_values", "run_metadata", "truth_spec"]
+           "joint_rows", "joint_values", "run_metadata", "truth_spec"]
 
 ACCEL_TOPIC = "/pg_sim/accel"
 SHAFTS_TOPIC = "/pg_sim/shafts"
@@ -93,21 +96,33 @@ def joint_values(sim: Simulator, chunk: SimulationChunk) -> JointValues:
     ``Omega_s`` and ``alpha_s`` the nominal speed and acceleration; the carrier torque the constant balancing load
     (see :mod:`pg_sim_ros.dynamics.model`).
     """
+    names, positions, velocities, efforts = joint_rows(sim, chunk, np.array([0]))
+    return JointValues(names=names, positions=tuple(positions[0].tolist()), velocities=tuple(velocities[0].tolist()),
+                       efforts=tuple(efforts[0].tolist()))
+
+
+def joint_rows(sim: Simulator, chunk: SimulationChunk, rows: NDArray[np.intp]
+               ) -> tuple[tuple[str, ...], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The fields of :func:`joint_values` at the samples ``rows`` of ``chunk`` at once (e.g. the first sample of
+    every batch of a span): joint names, and positions (rad), velocities (rad/s) and efforts (N m) of shape
+    ``(len(rows), joints)``."""
     model = sim.model
     kin = model.kinematics
-    sun_angle, carrier_angle, sun_speed, carrier_speed = (float(v) for v in chunk.shaft[0])
-    nominal_speed = float(chunk.nominal_shaft[0, 2])
+    shaft = chunk.shaft[rows]
+    sun_speed, nominal_speed = shaft[:, 2], chunk.nominal_shaft[rows, 2]
     control = model.train_inertia / float(sim.config["operating.speed_control_time"])
-    sun_torque = float(sim.config["operating.input_torque"]) + model.train_inertia * float(
-        chunk.sun_acceleration[0]) - control * (sun_speed - nominal_speed)
+    sun_torque = float(sim.config["operating.input_torque"]) + model.train_inertia * chunk.sun_acceleration[rows] \
+        - control * (sun_speed - nominal_speed)
     carrier_torque = float(model.force[model.coordinate_index("carrier", 2)] * model.params.carrier.base_radius)
     count = model.params.planet_count
-    planet_angle = (-float(chunk.planet_rotation[0])) % (2 * math.pi)
+    planet_angle = np.mod(-chunk.planet_rotation[rows], 2 * math.pi)
     planet_speed = -nominal_speed * kin.planet_relative_hz / kin.sun_hz
-    return JointValues(names=("sun", "carrier", *(f"planet{n + 1}" for n in range(count))),
-                       positions=(sun_angle, carrier_angle, *(planet_angle,) * count),
-                       velocities=(sun_speed, carrier_speed, *(planet_speed,) * count),
-                       efforts=(sun_torque, carrier_torque, *(0.0,) * count))
+    names = ("sun", "carrier", *(f"planet{n + 1}" for n in range(count)))
+    zeros = np.zeros((rows.size, count))
+    positions = np.column_stack([shaft[:, 0], shaft[:, 1], *(planet_angle,) * count])
+    velocities = np.column_stack([sun_speed, shaft[:, 3], *(planet_speed,) * count])
+    efforts = np.column_stack([sun_torque, np.full(rows.size, carrier_torque), zeros])
+    return names, positions, velocities, efforts
 
 
 def run_metadata(sim: Simulator, **extra: Any) -> dict[str, str]:
