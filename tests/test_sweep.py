@@ -392,3 +392,34 @@ def test_a_sweep_start_time_is_fixed_so_recordings_stay_identical(tmp_path: Path
     assert stamps[0] == 1_748_736_000_000_000_000 + round(SHORT["settle"] * 1e9)
     with pytest.raises(SpecError, match="start_time: '2025-06-01' has no time zone"):
         parse_spec({**document, "start_time": "2025-06-01"})
+
+
+def test_cases_of_a_worker_share_tvms_tables_across_keys_they_do_not_depend_on(tmp_path: Path) -> None:
+    """A worker's cases that differ in the speed only take the first one's TVMS tables (the same object), cases of
+    another pit compute their own, and a case records the same bytes with shared tables as with its own."""
+    from pg_sim_ros.apps.sweep import case as case_module
+    from pg_sim_ros.apps.sweep.case import CaseTask, run_case
+
+    spec = parse_spec({"duration": 0.1, "settle": 0.0, "seed": 3,
+                       "axes": {"fault.r": [0.1, 0.2], "operating.sun_speed_rpm": [800, 1100]}})
+    assert [c.overrides["fault.r"] for c in spec.cases()] == [0.1, 0.1, 0.2, 0.2]
+
+    def run(index: int, out: Path) -> tuple[str, Any]:
+        (out / "cases").mkdir(parents=True, exist_ok=True)
+        case = spec.cases()[index]
+        row = run_case(CaseTask(case_id=case.case_id, base=spec.base, overrides=case.overrides,
+                                duration=spec.duration, settle=spec.settle, fmt="bag", out=str(out)))
+        assert row["status"] == "ok", row["error"]
+        return row["sha256"], list(case_module._TABLES.values())[-1]
+
+    case_module._TABLES.clear()
+    _, first = run(0, tmp_path / "shared")
+    shared_hash, shared = run(1, tmp_path / "shared")   # 1100 r/min, the same pit: the tables of case 0
+    _, other = run(2, tmp_path / "shared")              # another pit: its own tables
+    assert shared is first and other is not first and len(case_module._TABLES) == 2
+    case_module._TABLES.clear()
+    alone_hash, alone = run(1, tmp_path / "alone")      # the same case computing its tables itself
+    assert alone is not first
+    np.testing.assert_array_equal(alone.pieces.coefficients, first.pieces.coefficients)
+    assert shared_hash == alone_hash
+    assert _files(tmp_path / "shared" / "cases" / "case_0001") == _files(tmp_path / "alone" / "cases" / "case_0001")

@@ -21,12 +21,15 @@ from collections.abc import Iterator, Mapping
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from ...config import Config
 from ...gears.faults import fault_label, fault_labels
 from ...simulation.profiles import OperatingProfile
 from .spec import json_ready
+
+if TYPE_CHECKING:
+    from ...gears.stiffness import MeshStiffnessTables
 
 __all__ = ["CASES_DIR", "INDICATORS", "PARTIAL_DIR", "CaseTask", "Format", "content_hash", "failed_row",
            "manifest_indicator", "output_name", "run_case"]
@@ -50,6 +53,9 @@ def manifest_indicator(name: str) -> bool:
     return name in INDICATORS or (name.startswith("planet") and "." in name
                                   and not name.endswith("dominant_mesh_harmonic"))
 _CHUNK = 1 << 20
+#: TVMS table sets a worker keeps for its next cases (:func:`_shared_tables`; the paper preset's: about 1 MB each).
+_TABLES_KEPT = 8
+_TABLES: dict[str, MeshStiffnessTables] = {}
 
 
 @dataclass(frozen=True)
@@ -182,7 +188,7 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
     row.faults = fault_labels(config)
     start = config if task.profile is None else config.updated(task.profile.start_values())
     with _timed(row, "model_s"):      # mesh stiffness (TVMS) tables and the dynamic model
-        model = DynamicModel.from_values(start)
+        model = DynamicModel.from_values(start, _shared_tables(start))
     row.kinematics = model.kinematics.as_dict()
     with _timed(row, "settle_s"):     # start-up transient, not recorded
         sim = settled_simulator(config, task.settle, task.profile, model=model)
@@ -203,6 +209,22 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
         row.sha256 = content_hash(written)
     os.rename(written, Path(task.out) / CASES_DIR / name)
     row.path = f"{CASES_DIR}/{name}"
+
+
+def _shared_tables(values: Config) -> MeshStiffnessTables:
+    """The TVMS tables of ``values``, shared by the cases a worker runs whose values agree in every key the tables
+    depend on (e.g. a speed axis): the tables are a function of those keys alone (the rule by which
+    :meth:`~pg_sim_ros.simulation.solver.Simulator.update` keeps them), so a case gets the same tables, and the
+    same recording, as when it computes them itself. The last :data:`_TABLES_KEPT` are kept."""
+    from ...gears.stiffness import mesh_stiffness_tables
+    from ...simulation.solver import _TVMS_PREFIXES  # the keys the solver itself keeps the tables for
+
+    key = repr(sorted((k, v) for k, v in values.items() if k.startswith(_TVMS_PREFIXES)))
+    tables = _TABLES.pop(key, None) or mesh_stiffness_tables(values)
+    _TABLES[key] = tables             # the most recently used last
+    while len(_TABLES) > _TABLES_KEPT:
+        del _TABLES[next(iter(_TABLES))]
+    return tables
 
 
 @contextmanager
