@@ -347,3 +347,22 @@ def test_writer_records_jazzy_definitions_and_type_hashes(tmp_path) -> None:
         digests = {c.msgtype: (c.digest, c.msgdef.data) for c in reader.connections}
     assert digests == {m: (TYPESTORE.hash_rihs01(m), TYPESTORE.generate_msgdef(m, ros_version=2)[0])
                        for m in (MSGTYPE, JOINT_STATE)}
+
+
+def test_a_bag_with_other_type_hashes_is_read_by_anyreader_as_before(tmp_path) -> None:
+    """Bags of this package (Jazzy type hashes) are read without building a typestore per open; a bag whose
+    Float64MultiArray carries another hash goes to rosbags' AnyReader, which checks it against the bag's own
+    definition (and refuses this one, as it always did)."""
+    from rosbags.highlevel import AnyReaderError
+
+    import pg_sim_ros.io.bags as bags
+
+    record(tmp_path / "ours")
+    with bags._open_bag(tmp_path / "ours") as reader:
+        assert isinstance(reader, bags._KnownTypesReader)
+    msgdef, _ = TYPESTORE.generate_msgdef(MSGTYPE, ros_version=2)
+    with Writer(tmp_path / "other", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/other/array", MSGTYPE, msgdef=msgdef, rihs01="RIHS01_" + "0" * 64)
+        writer.write(conn, 1, array_message_cdr(np.zeros((2, 2))))
+    with pytest.raises(AnyReaderError, match="hash mismatch"):
+        read_array_streams(tmp_path / "other")

@@ -32,7 +32,8 @@ import math
 import os
 import re
 import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from functools import cache, lru_cache, partial
 from pathlib import Path
@@ -43,7 +44,7 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
@@ -492,6 +493,34 @@ class ArrayStreamBagWriter:
         self.close()  # also on an exception, so that the messages written so far stay readable
 
 
+class _KnownTypesReader:
+    """rosbags' rosbag2 ``Reader`` with the messages deserialized by the writers' typestore (the interface of
+    ``AnyReader`` that the readers below use: ``connections``, ``messages``, ``deserialize``)."""
+
+    def __init__(self, reader: Any) -> None:
+        self.connections = reader.connections
+        self.messages = reader.messages
+        self.deserialize = _writer_typestore().deserialize_cdr
+
+
+@contextmanager
+def _open_bag(path: str | os.PathLike[str]) -> Iterator[Any]:
+    """An open reader of a rosbag2 directory. A bag whose array and joint state connections carry the Jazzy type
+    hashes of :data:`_WRITER_TYPES` (every bag of this package) is read with rosbags' rosbag2 ``Reader`` and the
+    writers' typestore; any other with ``AnyReader``, which builds a typestore from the bag's own definitions and
+    checks their hashes at every open (about 25 ms: half the time of reading a 2-s recording)."""
+    store = _writer_typestore()
+    with Reader(Path(path)) as reader:
+        if all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
+               if c.msgtype in (MSGTYPE, JOINT_STATE)):
+            yield _KnownTypesReader(reader)
+            return
+    from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when needed only
+
+    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as any_reader:
+        yield any_reader
+
+
 @dataclass(frozen=True)
 class JointStates:
     """``sensor_msgs/msg/JointState`` messages of one topic: names and (messages, joints) arrays."""
@@ -508,9 +537,7 @@ def read_joint_states(path: str | os.PathLike[str], topic: str) -> JointStates:
     stamps: list[int] = []
     rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
     names: tuple[str, ...] = ()
-    from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when reading only
-
-    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as reader:
+    with _open_bag(path) as reader:
         connections = [c for c in reader.connections if c.topic == topic and c.msgtype == JOINT_STATE]
         if not connections:
             raise ValueError(f"{path}: no {JOINT_STATE} topic {topic!r}")
@@ -567,10 +594,8 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         A requested topic is missing or of another type; a message's layout is not the samples/channels layout
         above (labels, sizes, strides, data length, column count); the counts in ``pg_sim_ros.streams`` disagree.
     """
-    from rosbags.highlevel import AnyReader
-
     described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}"))
-    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as reader:
+    with _open_bag(path) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         if topics is not None:
             wanted = list(topics)
