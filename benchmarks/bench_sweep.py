@@ -7,13 +7,14 @@ speed uses the transition maps of the rotation grid).
   1. Single case, end to end in this process: the sweep's case function (:func:`pg_sim_ros.apps.sweep.case.run_case`:
      model build with the TVMS tables, settle with the transition-table build, recording to a bag, analysis of
      every channel, content hash), on one thread as in a worker, for the four speeds (fault.r 0.05), after one
-     warm-up case (imports and kernel loading excluded): real-time factor = recorded s / wall s. For reference,
+     warm-up case (imports and kernel loading excluded; the four share the warm-up's TVMS tables, as a worker's
+     cases of one pit do): real-time factor = recorded s / wall s. For reference,
      the path of ``pgsim simulate --settle`` (model, settle, bag; no analysis, no hash) on the same cases with
      numba on every core.
   2. Where a case's time goes: the case function's own timings, with the recording split into the integration
      (``Simulator.advance`` of the same samples, timed alone) and the rest (messages, zstd, MCAP writing).
      From those, the most a batch kernel vectorised over cases could gain (it could only speed the integration:
-     the TVMS and transition tables belong to each case's configuration).
+     the transition tables belong to each case's speed, the TVMS tables to its pit and load).
   3. A sweep of the 16 cases with ``--workers`` (2) local worker processes: aggregate throughput (recorded s per
      wall s) including the workers' start-up (imports, kernel loading), and in steady state: the 12 cases more
      than a sweep of the four fault.r = 0.05 cases, over the wall time more (the start-up cancels).
@@ -42,7 +43,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import numba  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pg_sim_ros.apps.simulate import simulate  # noqa: E402
+from pg_sim_ros.apps.simulate import SPAN_SAMPLES, simulate  # noqa: E402
 from pg_sim_ros.apps.sweep.case import CaseTask, run_case  # noqa: E402
 from pg_sim_ros.apps.sweep.runner import SweepResult, run_sweep  # noqa: E402
 from pg_sim_ros.apps.sweep.spec import SweepSpec, parse_spec  # noqa: E402
@@ -104,7 +105,7 @@ def best_sweep(spec: SweepSpec, out: Path, workers: int, repeats: int) -> SweepR
 
 def integration_alone(spec: SweepSpec) -> float:
     """Mean wall time (s) of integrating the recorded samples only (tables built, after the settle), one thread,
-    batches of 256 samples as ``simulate`` advances."""
+    in the spans of whole 256-sample batches that ``simulate`` advances (:data:`SPAN_SAMPLES`)."""
     walls = []
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
@@ -114,8 +115,9 @@ def integration_alone(spec: SweepSpec) -> float:
             sim.advance(round(spec.settle * sim.sample_rate))
             total = round(spec.duration * sim.sample_rate)
             started = time.perf_counter()
-            for first in range(0, total, 256):
-                sim.advance(min(256, total - first))
+            span = 256 * max(1, SPAN_SAMPLES // 256)
+            for first in range(0, total, span):
+                sim.advance(min(span, total - first))
             walls.append(time.perf_counter() - started)
     finally:
         numba.set_num_threads(threads)
@@ -183,8 +185,9 @@ def main() -> int:
         print(f"  {LABELS[key]:50s} {steps[key]:8.3f} s {100 * steps[key] / total:5.1f} %")
     gain = 1.0 / (1.0 - integration_share)
     print(f"batch kernel over cases: the integration is {100 * integration_share:.1f} % of a case, so even an "
-          f"infinitely fast one would speed a case up at most {gain:.2f}x; the TVMS and transition tables "
-          f"({100 * per_config:.0f} %) belong to each case's own configuration and cannot be shared: not built")
+          f"infinitely fast one would speed a case up at most {gain:.2f}x; the model and transition tables "
+          f"({100 * per_config:.0f} %) belong to each case's own speed (a worker's cases of one pit and load share "
+          "the TVMS tables): not built")
     verdict = "PASS" if steady / single_rtf >= TARGET_RATIO else "FAIL"
     print(f"sweep: {steady:.2f} simulated s per wall s with {args.workers} workers in steady state ({aggregate:.2f} "
           f"over {cases} cases with the {startup:.1f} s start-up) vs single case {single_rtf:.2f} (one thread, end "

@@ -45,9 +45,10 @@ from ..simulation.profiles import OperatingProfile, ProfileDriver
 from ..simulation.solver import Simulator
 from .limits import MAX_ARRAY_BYTES, MAX_BATCH, MAX_DURATION_S, MAX_START_NS
 
-__all__ = ["RunSummary", "progress_stream", "settled_simulator", "simulate"]
+__all__ = ["SPAN_SAMPLES", "RunSummary", "progress_stream", "settled_simulator", "simulate"]
 
-_SPAN_SAMPLES = 2560   # samples the solver advances per call at constant operating conditions (0.2 s at 12.8 kHz)
+#: Samples the solver advances per call at constant operating conditions (0.2 s at 12.8 kHz; whole batches).
+SPAN_SAMPLES = 2560
 
 
 @dataclass(frozen=True)
@@ -177,7 +178,7 @@ def simulate(sim: Simulator, duration: float | None = None, *, profile: Operatin
         done = 0
         # the solver advances a span of whole batches at a time (its per-call cost amortised); along a profile one
         # batch, so that each batch's shaft torques are those of the configuration in force for it
-        span = batch if driver is not None else batch * max(1, _SPAN_SAMPLES // batch)
+        span = batch if driver is not None else batch * max(1, SPAN_SAMPLES // batch)
         while done < total:
             chunk, truth_block = _advance(sim, driver, truth, min(span, total - done))
             acceleration = chunk.acceleration_block()
