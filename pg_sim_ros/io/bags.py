@@ -335,7 +335,7 @@ class ArrayStreamBagWriter:
     custom_data : mapping of str to str, optional
         Extra ``custom_data`` entries of the bag (e.g. ``pg_sim_ros.config``); ``pg_sim_ros.streams`` is reserved.
     compress : bool
-        zstd compression of the MCAP chunks.
+        zstd compression of the MCAP chunks, at level :data:`ZSTD_LEVEL`.
     joint_state_topics : sequence of str
         Topics of ``sensor_msgs/msg/JointState`` messages (:meth:`write_joint_state`), e.g. shaft angles.
 

@@ -53,7 +53,7 @@ def manifest_indicator(name: str) -> bool:
     return name in INDICATORS or (name.startswith("planet") and "." in name
                                   and not name.endswith("dominant_mesh_harmonic"))
 _CHUNK = 1 << 20
-#: TVMS table sets a worker keeps for its next cases (:func:`_shared_tables`; the paper preset's: about 1 MB each).
+#: TVMS table sets a worker keeps for its next cases (:func:`_shared_tables`; the paper preset's: 0.4 MB each).
 _TABLES_KEPT = 8
 _TABLES: dict[str, MeshStiffnessTables] = {}
 
