@@ -335,9 +335,9 @@ def test_joint_state_cdr_is_rosbags_serialization(names: tuple[str, ...]) -> Non
 def test_writer_records_jazzy_definitions_and_type_hashes(tmp_path) -> None:
     """The writer's small typestore gives the message definitions and RIHS01 hashes of rosbags' whole Jazzy store,
     and a bag written with it carries them (what ros2 bag and Foxglove match the types by)."""
-    from pg_sim_ros.io.bags import JOINT_STATE, _writer_typestore
+    from pg_sim_ros.io.cdr import JOINT_STATE, writer_typestore
 
-    ours = _writer_typestore()
+    ours = writer_typestore()
     for msgtype in (MSGTYPE, JOINT_STATE):
         assert ours.generate_msgdef(msgtype, ros_version=2) == TYPESTORE.generate_msgdef(msgtype, ros_version=2)
         assert ours.hash_rihs01(msgtype) == TYPESTORE.hash_rihs01(msgtype)
@@ -366,3 +366,24 @@ def test_a_bag_with_other_type_hashes_is_read_by_anyreader_as_before(tmp_path) -
         writer.write(conn, 1, array_message_cdr(np.zeros((2, 2))))
     with pytest.raises(AnyReaderError, match="hash mismatch"):
         read_array_streams(tmp_path / "other")
+
+
+@pytest.mark.parametrize("kind", ["missing", "empty folder", "file"])
+def test_what_rosbags_cannot_open_fails_as_anyreader_says(tmp_path, kind) -> None:
+    """A path that is no rosbag2 directory gets AnyReader's own error (it tries every format), not the rosbag2
+    reader's."""
+    from rosbags.highlevel import AnyReader
+
+    from pg_sim_ros.io.bags import read_joint_states
+
+    path = tmp_path / "bag"
+    if kind == "empty folder":
+        path.mkdir()
+    elif kind == "file":
+        path.write_bytes(b"#ROSBAG V2.0\n")
+    with pytest.raises(Exception) as direct:
+        with AnyReader([path], default_typestore=TYPESTORE):
+            pass
+    with pytest.raises(type(direct.value)) as ours:
+        read_joint_states(path, "/pg_sim/shafts")
+    assert str(ours.value) == str(direct.value)

@@ -16,7 +16,7 @@ message and sample counts of every stream are stored as JSON under the bag's ``c
 ``start_ns + round(k 1e9 / fs)`` of its first sample. An entry without ``contract`` is version 1 (written before the
 contract): column 0 in seconds on the writer's clock. Bags are written with rosbags (rosbag2 format version 9,
 MCAP storage, optional zstd chunk compression), offer reliable QoS, and can be opened by ``ros2 bag``, the ``mcap``
-library and Foxglove.
+library and Foxglove; the messages' CDR and the writers' typestore are those of :mod:`pg_sim_ros.io.cdr`.
 
 References
 ----------
@@ -31,11 +31,10 @@ import json
 import math
 import os
 import re
-import struct
 from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
-from functools import cache, lru_cache, partial
+from functools import cache, partial
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -44,10 +43,12 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, ReaderError, StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
+from .cdr import JOINT_STATE, MSGTYPE, array_message_cdr, joint_state_cdr, writer_typestore
+from .cdr import LABELS as _LABELS
 from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayout, check_layout, sample_time_ns,
                        stream_topic)
 from .writer_lock import WriterLock
@@ -61,10 +62,6 @@ STREAMS_KEY = "pg_sim_ros.streams"
 #: 0.36 of the message bytes at 270 MB/s, level 3 to 0.33 at 110 MB/s: 10 % larger bags for 2.3 times less CPU
 #: (level 3 was a seventh of the recording's time). Any zstd reader decodes every level.
 ZSTD_LEVEL = 1
-MSGTYPE = "std_msgs/msg/Float64MultiArray"
-JOINT_STATE = "sensor_msgs/msg/JointState"
-_LABELS = ("samples", "channels")
-_CDR_LE = b"\x00\x01\x00\x00"   # encapsulation header: plain CDR, little endian
 _TOPIC_RE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's "infinite" duration, as rosbag2 (Jazzy) writes it
 _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, _INFINITE,
@@ -72,30 +69,6 @@ _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability
 #: PyYAML's safe loader, its C (LibYAML) version where built: the same documents 15 times faster (a bag's
 #: ``metadata.yaml`` with its custom data: 3 ms against 42 ms).
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-#: The ROS 2 Jazzy messages the writers record, as ``.msg`` fields (the definitions of common_interfaces and
-#: rcl_interfaces without their comments): the writers' typestore (:func:`_writer_typestore`) gives the same
-#: message definitions and RIHS01 type hashes as rosbags' Jazzy store (tested), which takes 16 times longer to
-#: load (0.22 s against 0.014 s of CPU), a fixed cost of every ``pgsim simulate``; the readers load the whole
-#: store when they first read.
-_WRITER_TYPES = {
-    "builtin_interfaces/msg/Time": "int32 sec\nuint32 nanosec",
-    "std_msgs/msg/Header": "builtin_interfaces/Time stamp\nstring frame_id",
-    "std_msgs/msg/MultiArrayDimension": "string label\nuint32 size\nuint32 stride",
-    "std_msgs/msg/MultiArrayLayout": "MultiArrayDimension[] dim\nuint32 data_offset",
-    MSGTYPE: "MultiArrayLayout layout\nfloat64[] data",
-    JOINT_STATE: "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort",
-}
-
-
-@cache
-def _writer_typestore() -> Typestore:
-    """A typestore of :data:`_WRITER_TYPES` only (what :class:`ArrayStreamBagWriter` records)."""
-    store = get_typestore(Stores.EMPTY)
-    types = {}
-    for name, fields in _WRITER_TYPES.items():
-        types.update(get_types_from_msg(fields, name))
-    store.register(types)
-    return store
 
 
 @cache
@@ -253,75 +226,6 @@ class StreamData:
     data: NDArray[np.float64]
 
 
-def array_message_cdr(array: NDArray[np.float64]) -> bytes:
-    """The CDR serialization of the ``std_msgs/msg/Float64MultiArray`` of the (n, cols) block ``array`` with the
-    stream layout ``[("samples", n, n cols), ("channels", cols, cols)]``, data offset 0, row-major data.
-
-    Byte for byte what rosbags' ``serialize_cdr`` writes (tested), built directly: a little-endian CDR header,
-    the sequence of two dimensions (each a string with its NUL, padded to 4 bytes, then size and stride as
-    uint32), the data offset, the data length, padding to 8 bytes (counted from after the header) and the
-    float64 data. It is about 20 times faster on a 256 x 4 block.
-    """
-    n, cols = array.shape
-    return _array_head(n, cols) + np.ascontiguousarray(array, dtype="<f8").tobytes()
-
-
-@lru_cache(maxsize=256)
-def _array_head(n: int, cols: int) -> bytes:
-    """Everything of :func:`array_message_cdr` before the data (the same for every block of a shape)."""
-    head = struct.pack("<4sI", _CDR_LE, 2) + _dimension_cdr(_LABELS[0], n, n * cols) + \
-        _dimension_cdr(_LABELS[1], cols, cols) + struct.pack("<II", 0, n * cols)
-    return head + b"\x00" * (-(len(head) - len(_CDR_LE)) % 8)
-
-
-def joint_state_cdr(stamp_ns: int, names: Sequence[str], positions: ArrayLike, velocities: ArrayLike,
-                    efforts: ArrayLike) -> bytes:
-    """The CDR serialization of a ``sensor_msgs/msg/JointState`` with header stamp ``stamp_ns`` and an empty frame
-    id, byte for byte what rosbags' ``serialize_cdr`` writes (tested), built directly as
-    :func:`array_message_cdr` is: every field aligned to its size counted from after the encapsulation header
-    (strings as uint32 length with the NUL, then the bytes; sequences as uint32 count, doubles from an 8-byte
-    boundary, none for an empty one). About 10 times faster than the generic serializer for the shaft stream's
-    messages; everything but the stamp and the values depends on the names only and is built once per names."""
-    fields = [np.asarray(values, dtype="<f8").reshape(-1) for values in (positions, velocities, efforts)]
-    gaps = _joint_state_gaps(tuple(names), tuple(values.size for values in fields))
-    out = [_CDR_LE, struct.pack("<iI", int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000))]
-    for gap, values in zip(gaps, fields):
-        out += (gap, values.tobytes())
-    return b"".join(out)
-
-
-@lru_cache(maxsize=64)
-def _joint_state_gaps(names: tuple[str, ...], sizes: tuple[int, int, int]) -> tuple[bytes, bytes, bytes]:
-    """The bytes of a JointState between its stamp and its positions, and before its velocities and efforts
-    (frame id, names, sequence counts and paddings), for these names and sequence lengths."""
-    out = bytearray(8)   # the stamp
-    out += _string_cdr("", len(out))
-    out += b"\x00" * (-len(out) % 4) + struct.pack("<I", len(names))
-    for name in names:
-        out += _string_cdr(name, len(out))
-    gaps, mark = [], 8
-    for size in sizes:
-        out += b"\x00" * (-len(out) % 4) + struct.pack("<I", size)
-        if size:   # an empty sequence has no element to align
-            out += b"\x00" * (-len(out) % 8)
-        gaps.append(bytes(out[mark:]))
-        out += bytes(8 * size)
-        mark = len(out)
-    return gaps[0], gaps[1], gaps[2]
-
-
-def _string_cdr(text: str, offset: int) -> bytes:
-    """A CDR string (uint32 length with its NUL, the bytes, the NUL) at ``offset`` bytes after the header."""
-    data = text.encode() + b"\x00"
-    return b"\x00" * (-offset % 4) + struct.pack("<I", len(data)) + data
-
-
-def _dimension_cdr(label: str, size: int, stride: int) -> bytes:
-    """One ``std_msgs/msg/MultiArrayDimension`` in CDR (at a 4-byte aligned offset)."""
-    text = label.encode() + b"\x00"
-    return struct.pack("<I", len(text)) + text + b"\x00" * (-len(text) % 4) + struct.pack("<II", size, stride)
-
-
 class ArrayStreamBagWriter:
     """Record array streams into a new rosbag2 directory (MCAP storage); a context manager.
 
@@ -387,13 +291,13 @@ class ArrayStreamBagWriter:
         self._lock = WriterLock(self.path)  # a repair leaves the bag alone while this writer lives
         self._lock.acquire()
         self._writer: Writer | None = writer
-        self._connections = {topic: writer.add_connection(topic, MSGTYPE, typestore=_writer_typestore(),
+        self._connections = {topic: writer.add_connection(topic, MSGTYPE, typestore=writer_typestore(),
                                                           offered_qos_profiles=[_RELIABLE])
                              for topic in self._specs}
         for topic in joint_state_topics:
             if topic in self._connections or not _TOPIC_RE.fullmatch(topic):
                 raise ValueError(f"joint state topic {topic!r} repeats a topic or is not an absolute ROS name")
-            self._connections[topic] = writer.add_connection(topic, JOINT_STATE, typestore=_writer_typestore(),
+            self._connections[topic] = writer.add_connection(topic, JOINT_STATE, typestore=writer_typestore(),
                                                              offered_qos_profiles=[_RELIABLE])
 
     @property
@@ -500,7 +404,7 @@ class _KnownTypesReader:
     def __init__(self, reader: Any) -> None:
         self.connections = reader.connections
         self.messages = reader.messages
-        self.deserialize = _writer_typestore().deserialize_cdr
+        self.deserialize = writer_typestore().deserialize_cdr
 
 
 @contextmanager
@@ -509,10 +413,14 @@ def _open_bag(path: str | os.PathLike[str]) -> Iterator[Any]:
     hashes of :data:`_WRITER_TYPES` (every bag of this package) is read with rosbags' rosbag2 ``Reader`` and the
     writers' typestore; any other with ``AnyReader``, which builds a typestore from the bag's own definitions and
     checks their hashes at every open (about 25 ms: half the time of reading a 2-s recording)."""
-    store = _writer_typestore()
-    with Reader(Path(path)) as reader:
-        if all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
-               if c.msgtype in (MSGTYPE, JOINT_STATE)):
+    store = writer_typestore()
+    with ExitStack() as stack:
+        try:
+            reader = stack.enter_context(Reader(Path(path)))
+        except (ReaderError, OSError):   # no rosbag2 directory: AnyReader tries the other formats or says why
+            reader = None
+        if reader is not None and all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
+                                      if c.msgtype in (MSGTYPE, JOINT_STATE)):
             yield _KnownTypesReader(reader)
             return
     from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when needed only
