@@ -330,3 +330,60 @@ def test_joint_state_cdr_is_rosbags_serialization(names: tuple[str, ...]) -> Non
     back = store.deserialize_cdr(ours, "sensor_msgs/msg/JointState")
     assert list(back.name) == list(names) and back.header.stamp.nanosec == stamp_ns % 1_000_000_000
     np.testing.assert_array_equal(back.effort, values[2])
+
+
+def test_writer_records_jazzy_definitions_and_type_hashes(tmp_path) -> None:
+    """The writer's small typestore gives the message definitions and RIHS01 hashes of rosbags' whole Jazzy store,
+    and a bag written with it carries them (what ros2 bag and Foxglove match the types by)."""
+    from pg_sim_ros.io.cdr import JOINT_STATE, writer_typestore
+
+    ours = writer_typestore()
+    for msgtype in (MSGTYPE, JOINT_STATE):
+        assert ours.generate_msgdef(msgtype, ros_version=2) == TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+        assert ours.hash_rihs01(msgtype) == TYPESTORE.hash_rihs01(msgtype)
+    with ArrayStreamBagWriter(tmp_path / "bag", [ACC], joint_state_topics=["/pg_sim/shafts"]) as bag:
+        bag.write(ACC.topic, blocks(ACC, [4], seed=3)[0])
+    with AnyReader([tmp_path / "bag"], default_typestore=TYPESTORE) as reader:
+        digests = {c.msgtype: (c.digest, c.msgdef.data) for c in reader.connections}
+    assert digests == {m: (TYPESTORE.hash_rihs01(m), TYPESTORE.generate_msgdef(m, ros_version=2)[0])
+                       for m in (MSGTYPE, JOINT_STATE)}
+
+
+def test_a_bag_with_other_type_hashes_is_read_by_anyreader_as_before(tmp_path) -> None:
+    """Bags of this package (Jazzy type hashes) are read without building a typestore per open; a bag whose
+    Float64MultiArray carries another hash goes to rosbags' AnyReader, which checks it against the bag's own
+    definition (and refuses this one, as it always did)."""
+    from rosbags.highlevel import AnyReaderError
+
+    import pg_sim_ros.io.bags as bags
+
+    record(tmp_path / "ours")
+    with bags._open_bag(tmp_path / "ours") as reader:
+        assert isinstance(reader, bags._KnownTypesReader)
+    msgdef, _ = TYPESTORE.generate_msgdef(MSGTYPE, ros_version=2)
+    with Writer(tmp_path / "other", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conn = writer.add_connection("/other/array", MSGTYPE, msgdef=msgdef, rihs01="RIHS01_" + "0" * 64)
+        writer.write(conn, 1, array_message_cdr(np.zeros((2, 2))))
+    with pytest.raises(AnyReaderError, match="hash mismatch"):
+        read_array_streams(tmp_path / "other")
+
+
+@pytest.mark.parametrize("kind", ["missing", "empty folder", "file"])
+def test_what_rosbags_cannot_open_fails_as_anyreader_says(tmp_path, kind) -> None:
+    """A path that is no rosbag2 directory gets AnyReader's own error (it tries every format), not the rosbag2
+    reader's."""
+    from rosbags.highlevel import AnyReader
+
+    from pg_sim_ros.io.bags import read_joint_states
+
+    path = tmp_path / "bag"
+    if kind == "empty folder":
+        path.mkdir()
+    elif kind == "file":
+        path.write_bytes(b"#ROSBAG V2.0\n")
+    with pytest.raises(Exception) as direct:
+        with AnyReader([path], default_typestore=TYPESTORE):
+            pass
+    with pytest.raises(type(direct.value)) as ours:
+        read_joint_states(path, "/pg_sim/shafts")
+    assert str(ours.value) == str(direct.value)

@@ -16,7 +16,7 @@ message and sample counts of every stream are stored as JSON under the bag's ``c
 ``start_ns + round(k 1e9 / fs)`` of its first sample. An entry without ``contract`` is version 1 (written before the
 contract): column 0 in seconds on the writer's clock. Bags are written with rosbags (rosbag2 format version 9,
 MCAP storage, optional zstd chunk compression), offer reliable QoS, and can be opened by ``ros2 bag``, the ``mcap``
-library and Foxglove.
+library and Foxglove; the messages' CDR and the writers' typestore are those of :mod:`pg_sim_ros.io.cdr`.
 
 References
 ----------
@@ -31,9 +31,10 @@ import json
 import math
 import os
 import re
-import struct
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterator, Mapping, Sequence
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
+from functools import cache, partial
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -41,11 +42,13 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from rosbags.highlevel import AnyReader
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, ReaderError, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
 
+from .cdr import JOINT_STATE, MSGTYPE, array_message_cdr, joint_state_cdr, writer_typestore
+from .cdr import LABELS as _LABELS
 from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayout, check_layout, sample_time_ns,
                        stream_topic)
 from .writer_lock import WriterLock
@@ -54,15 +57,24 @@ __all__ = ["ArrayStreamBagWriter", "JointStates", "StreamData", "StreamSpec", "a
            "joint_state_cdr", "read_array_streams", "read_custom_data", "read_joint_states", "segment_specs"]
 
 STREAMS_KEY = "pg_sim_ros.streams"
-MSGTYPE = "std_msgs/msg/Float64MultiArray"
-JOINT_STATE = "sensor_msgs/msg/JointState"
-_LABELS = ("samples", "channels")
-_CDR_LE = b"\x00\x01\x00\x00"   # encapsulation header: plain CDR, little endian
+#: zstd level of the MCAP chunks :class:`ArrayStreamBagWriter` writes (rosbags' own is zstd's default, 3). On a
+#: ``pgsim simulate`` bag (paper preset, 1234 r/min: accelerations, shafts, ground truth) level 1 compresses to
+#: 0.36 of the message bytes at 270 MB/s, level 3 to 0.33 at 110 MB/s: 10 % larger bags for 2.3 times less CPU
+#: (level 3 was a seventh of the recording's time). Any zstd reader decodes every level.
+ZSTD_LEVEL = 1
 _TOPIC_RE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's "infinite" duration, as rosbag2 (Jazzy) writes it
 _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, _INFINITE,
                 _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
-_TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+#: PyYAML's safe loader, its C (LibYAML) version where built: the same documents 15 times faster (a bag's
+#: ``metadata.yaml`` with its custom data: 3 ms against 42 ms).
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+@cache
+def _reader_typestore() -> Typestore:
+    """rosbags' ROS 2 Jazzy typestore (every common_interfaces type), for reading any bag."""
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 @dataclass(frozen=True)
@@ -214,53 +226,6 @@ class StreamData:
     data: NDArray[np.float64]
 
 
-def array_message_cdr(array: NDArray[np.float64]) -> bytes:
-    """The CDR serialization of the ``std_msgs/msg/Float64MultiArray`` of the (n, cols) block ``array`` with the
-    stream layout ``[("samples", n, n cols), ("channels", cols, cols)]``, data offset 0, row-major data.
-
-    Byte for byte what rosbags' ``serialize_cdr`` writes (tested), built directly: a little-endian CDR header,
-    the sequence of two dimensions (each a string with its NUL, padded to 4 bytes, then size and stride as
-    uint32), the data offset, the data length, padding to 8 bytes (counted from after the header) and the
-    float64 data. It is about 20 times faster on a 256 x 4 block.
-    """
-    n, cols = array.shape
-    head = struct.pack("<4sI", _CDR_LE, 2) + _dimension_cdr(_LABELS[0], n, n * cols) + \
-        _dimension_cdr(_LABELS[1], cols, cols) + struct.pack("<II", 0, n * cols)
-    padding = b"\x00" * (-(len(head) - len(_CDR_LE)) % 8)
-    return head + padding + np.ascontiguousarray(array, dtype="<f8").tobytes()
-
-
-def joint_state_cdr(stamp_ns: int, names: Sequence[str], positions: Sequence[float], velocities: Sequence[float],
-                    efforts: Sequence[float]) -> bytes:
-    """The CDR serialization of a ``sensor_msgs/msg/JointState`` with header stamp ``stamp_ns`` and an empty frame
-    id, byte for byte what rosbags' ``serialize_cdr`` writes (tested), built directly as
-    :func:`array_message_cdr` is: every field aligned to its size counted from after the encapsulation header
-    (strings as uint32 length with the NUL, then the bytes; sequences as uint32 count, doubles from an 8-byte
-    boundary, none for an empty one). About 10 times faster than the generic serializer for the shaft stream's messages."""
-    out = bytearray(struct.pack("<iI", int(stamp_ns // 1_000_000_000), int(stamp_ns % 1_000_000_000)))
-    out += _string_cdr("", len(out))
-    out += b"\x00" * (-len(out) % 4) + struct.pack("<I", len(names))
-    for name in names:
-        out += _string_cdr(name, len(out))
-    for values in (positions, velocities, efforts):
-        out += b"\x00" * (-len(out) % 4) + struct.pack("<I", len(values))
-        if len(values):   # an empty sequence has no element to align
-            out += b"\x00" * (-len(out) % 8) + np.asarray(values, dtype="<f8").tobytes()
-    return _CDR_LE + bytes(out)
-
-
-def _string_cdr(text: str, offset: int) -> bytes:
-    """A CDR string (uint32 length with its NUL, the bytes, the NUL) at ``offset`` bytes after the header."""
-    data = text.encode() + b"\x00"
-    return b"\x00" * (-offset % 4) + struct.pack("<I", len(data)) + data
-
-
-def _dimension_cdr(label: str, size: int, stride: int) -> bytes:
-    """One ``std_msgs/msg/MultiArrayDimension`` in CDR (at a 4-byte aligned offset)."""
-    text = label.encode() + b"\x00"
-    return struct.pack("<I", len(text)) + text + b"\x00" * (-len(text) % 4) + struct.pack("<II", size, stride)
-
-
 class ArrayStreamBagWriter:
     """Record array streams into a new rosbag2 directory (MCAP storage); a context manager.
 
@@ -274,7 +239,7 @@ class ArrayStreamBagWriter:
     custom_data : mapping of str to str, optional
         Extra ``custom_data`` entries of the bag (e.g. ``pg_sim_ros.config``); ``pg_sim_ros.streams`` is reserved.
     compress : bool
-        zstd compression of the MCAP chunks.
+        zstd compression of the MCAP chunks, at level :data:`ZSTD_LEVEL`.
     joint_state_topics : sequence of str
         Topics of ``sensor_msgs/msg/JointState`` messages (:meth:`write_joint_state`), e.g. shaft angles.
 
@@ -321,16 +286,18 @@ class ArrayStreamBagWriter:
         if compress:
             writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         writer.open()
+        if compress and getattr(writer.storage, "compression", "") == "zstd":   # rosbags' MCAP storage: its level
+            writer.storage.compressor = partial(writer.storage.compressor, level=ZSTD_LEVEL)
         self._lock = WriterLock(self.path)  # a repair leaves the bag alone while this writer lives
         self._lock.acquire()
         self._writer: Writer | None = writer
-        self._connections = {topic: writer.add_connection(topic, MSGTYPE, typestore=_TYPESTORE,
+        self._connections = {topic: writer.add_connection(topic, MSGTYPE, typestore=writer_typestore(),
                                                           offered_qos_profiles=[_RELIABLE])
                              for topic in self._specs}
         for topic in joint_state_topics:
             if topic in self._connections or not _TOPIC_RE.fullmatch(topic):
                 raise ValueError(f"joint state topic {topic!r} repeats a topic or is not an absolute ROS name")
-            self._connections[topic] = writer.add_connection(topic, JOINT_STATE, typestore=_TYPESTORE,
+            self._connections[topic] = writer.add_connection(topic, JOINT_STATE, typestore=writer_typestore(),
                                                              offered_qos_profiles=[_RELIABLE])
 
     @property
@@ -430,6 +397,38 @@ class ArrayStreamBagWriter:
         self.close()  # also on an exception, so that the messages written so far stay readable
 
 
+class _KnownTypesReader:
+    """rosbags' rosbag2 ``Reader`` with the messages deserialized by the writers' typestore (the interface of
+    ``AnyReader`` that the readers below use: ``connections``, ``messages``, ``deserialize``)."""
+
+    def __init__(self, reader: Any) -> None:
+        self.connections = reader.connections
+        self.messages = reader.messages
+        self.deserialize = writer_typestore().deserialize_cdr
+
+
+@contextmanager
+def _open_bag(path: str | os.PathLike[str]) -> Iterator[Any]:
+    """An open reader of a rosbag2 directory. A bag whose array and joint state connections carry the Jazzy type
+    hashes of :data:`_WRITER_TYPES` (every bag of this package) is read with rosbags' rosbag2 ``Reader`` and the
+    writers' typestore; any other with ``AnyReader``, which builds a typestore from the bag's own definitions and
+    checks their hashes at every open (about 25 ms: half the time of reading a 2-s recording)."""
+    store = writer_typestore()
+    with ExitStack() as stack:
+        try:
+            reader = stack.enter_context(Reader(Path(path)))
+        except (ReaderError, OSError):   # no rosbag2 directory: AnyReader tries the other formats or says why
+            reader = None
+        if reader is not None and all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
+                                      if c.msgtype in (MSGTYPE, JOINT_STATE)):
+            yield _KnownTypesReader(reader)
+            return
+    from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when needed only
+
+    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as any_reader:
+        yield any_reader
+
+
 @dataclass(frozen=True)
 class JointStates:
     """``sensor_msgs/msg/JointState`` messages of one topic: names and (messages, joints) arrays."""
@@ -446,7 +445,7 @@ def read_joint_states(path: str | os.PathLike[str], topic: str) -> JointStates:
     stamps: list[int] = []
     rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
     names: tuple[str, ...] = ()
-    with AnyReader([Path(path)], default_typestore=_TYPESTORE) as reader:
+    with _open_bag(path) as reader:
         connections = [c for c in reader.connections if c.topic == topic and c.msgtype == JOINT_STATE]
         if not connections:
             raise ValueError(f"{path}: no {JOINT_STATE} topic {topic!r}")
@@ -475,7 +474,7 @@ def read_custom_data(path: str | os.PathLike[str]) -> dict[str, str]:
     FileNotFoundError
         If ``path/metadata.yaml`` does not exist.
     """
-    info = yaml.safe_load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"))
+    info = yaml.load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"), Loader=_SAFE_LOADER)  # noqa: S506
     return {str(k): str(v) for k, v in (info["rosbag2_bagfile_information"].get("custom_data") or {}).items()}
 
 
@@ -504,7 +503,7 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         above (labels, sizes, strides, data length, column count); the counts in ``pg_sim_ros.streams`` disagree.
     """
     described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}"))
-    with AnyReader([Path(path)], default_typestore=_TYPESTORE) as reader:
+    with _open_bag(path) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         if topics is not None:
             wanted = list(topics)
