@@ -50,14 +50,14 @@ from .schedules import Motion, Ramp, SpeedSchedule
 from .sensors import noise_std
 from .solver_setup import DIVERGENCE_FACTOR, SolverSetup
 
-__all__ = ["PreparedChange", "SimulationDiverged", "Simulator"]
+__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator"]
 
 SPEED_KEY = "operating.sun_speed_rpm"
 
-# keys on which the TVMS values depend
-_TVMS_PREFIXES = ("gears.", "material.youngs_modulus", "material.poisson_ratio", "material.yield_strength",
-                  "contact.", "roughness.", *(f"{slot}." for slot in FAULT_SLOTS), "wear.", "operating.input_torque",
-                  "tvms.")
+#: Prefixes of the configuration keys on which the TVMS tables depend (a change elsewhere keeps the tables).
+TVMS_PREFIXES = ("gears.", "material.youngs_modulus", "material.poisson_ratio", "material.yield_strength",
+                 "contact.", "roughness.", *(f"{slot}." for slot in FAULT_SLOTS), "wear.", "operating.input_torque",
+                 "tvms.")
 _DEFAULTS = {p.key: p.default for p in SCHEMA}
 
 
@@ -498,7 +498,7 @@ class Simulator:
             return PreparedChange(base=self._config, config=config, touched=touched, model=None, setup=None)
         model = self._model
         if touched:
-            reuse = not any(k.startswith(_TVMS_PREFIXES) for k in touched)
+            reuse = not any(k.startswith(TVMS_PREFIXES) for k in touched)
             model = DynamicModel.from_values(config, self._model.tables if reuse else None)
         return PreparedChange(base=self._config, config=config, touched=touched, model=model,
                               setup=SolverSetup.build(config, model, sun_acceleration, angle_grid=angle_grid))

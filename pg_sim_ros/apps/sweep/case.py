@@ -217,9 +217,9 @@ def _shared_tables(values: Config) -> MeshStiffnessTables:
     :meth:`~pg_sim_ros.simulation.solver.Simulator.update` keeps them), so a case gets the same tables, and the
     same recording, as when it computes them itself. The last :data:`_TABLES_KEPT` are kept."""
     from ...gears.stiffness import mesh_stiffness_tables
-    from ...simulation.solver import _TVMS_PREFIXES  # the keys the solver itself keeps the tables for
+    from ...simulation.solver import TVMS_PREFIXES
 
-    key = repr(sorted((k, v) for k, v in values.items() if k.startswith(_TVMS_PREFIXES)))
+    key = repr(sorted((k, v) for k, v in values.items() if k.startswith(TVMS_PREFIXES)))
     tables = _TABLES.pop(key, None) or mesh_stiffness_tables(values)
     _TABLES[key] = tables             # the most recently used last
     while len(_TABLES) > _TABLES_KEPT:
