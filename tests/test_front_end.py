@@ -51,6 +51,17 @@ def test_farrow_weights_agree_with_the_kernel() -> None:
                                        atol=1e-8 * spacing)
 
 
+def test_the_stop_band_check_equals_the_direct_response() -> None:
+    """The design's stop-band check sums the response on its dense grid by blocks (one phase turn per block):
+    equal to the direct sum of :meth:`ResamplingKernel.response` at the same frequencies, to rounding."""
+    kernel = ResamplingKernel.design(FS)
+    for ratio in (2.0, 4.32, 8.0):
+        grid = np.linspace(STOP_EDGE * FS, 0.5 * ratio * FS, 1000)
+        blocked = kernel._uniform_response(grid[0], grid[1] - grid[0], grid.size, ratio)
+        direct = kernel.response(grid, ratio)
+        assert np.abs(blocked - direct).max() < 1e-13, ratio
+
+
 def test_resampler_takes_back_the_prefilter_delay() -> None:
     """A sinusoid through the analog prefilter and the resampling kernel comes out in phase with the input (to
     the prefilter's group-delay variation), and with the prefilter's gain."""

@@ -176,12 +176,15 @@ class ResamplingKernel:
         taps = int(math.floor(2.0 * self.half / spacing)) + 1
         nodes = 2 * _FARROW_DEGREE + 2
         chebyshev = 0.5 * (1.0 - np.cos(np.pi * (np.arange(nodes) + 0.5) / nodes))   # on [0, 1]
+        reach = np.minimum(1.0, 2.0 * self.half / spacing - np.arange(taps))      # offsets mu = (1 + nu) / 2 in reach
+        mu = reach[None, :] * chebyshev[:, None]                                  # (nodes, taps)
+        value, _ = _kaiser_sinc(self.half - (mu + np.arange(taps)) * spacing, self.half, self.beta)
         out = np.empty((_FARROW_DEGREE + 1, taps))
-        for n in range(taps):
-            reach = min(1.0, 2.0 * self.half / spacing - n)       # offsets mu = (1 + nu) / 2 in reach
-            mu = reach * chebyshev
-            value, _ = _kaiser_sinc(self.half - (mu + n) * spacing, self.half, self.beta)
-            out[:, n] = np.polyfit(2.0 * mu - 1.0, value * spacing, _FARROW_DEGREE)
+        whole = reach == 1.0                # the taps in reach at every offset share one least-squares matrix
+        vandermonde = np.vander(2.0 * chebyshev - 1.0, _FARROW_DEGREE + 1)
+        out[:, whole] = np.linalg.lstsq(vandermonde, value[:, whole] * spacing, rcond=None)[0]
+        for n in np.flatnonzero(~whole):    # the last ones, in reach for part of the offsets
+            out[:, n] = np.polyfit(2.0 * mu[:, n] - 1.0, value[:, n] * spacing, _FARROW_DEGREE)
         return out
 
     def taps(self, ratio: float, offset: float = 0.0) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
@@ -204,7 +207,21 @@ class ResamplingKernel:
         output sample (dense grid)."""
         nyquist = 0.5 * ratio * self.sample_rate
         grid = np.linspace(STOP_EDGE * self.sample_rate, nyquist, int(64 * self.half * ratio) + 64)
-        return float(20.0 * np.log10(np.abs(self.response(grid, ratio)).max()))
+        return float(20.0 * np.log10(np.abs(self._uniform_response(grid[0], grid[1] - grid[0], grid.size,
+                                                                    ratio)).max()))
+
+    def _uniform_response(self, start: float, step: float, count: int, ratio: float) -> NDArray[np.complex128]:
+        """:meth:`response` at ``start + m step`` (Hz), ``m < count``, by blocks of 64 frequencies: the phases
+        of a block are those of the first block turned by one factor per point, so the sum is one matrix product
+        (``exp`` of 64 + count / 64 rows instead of count)."""
+        weights, j = self.taps(ratio)
+        rate = ratio * self.sample_rate
+        block = 64
+        blocks = -(-count // block)
+        inner = np.exp(2j * np.pi * np.outer(start + step * np.arange(block), j) / rate)        # (block, points)
+        turns = np.exp(2j * np.pi * np.outer(step * block * np.arange(blocks), j) / rate)       # (blocks, points)
+        out: NDArray[np.complex128] = (inner @ (turns * weights).T).T.reshape(-1)[:count]
+        return out
 
 
 @nb.njit(cache=True, nogil=True, fastmath={"reassoc", "contract"})

@@ -291,7 +291,7 @@ def _block_maps(model: DynamicModel, revolution: int, per_mesh: int, block: int,
 
 @functools.lru_cache(maxsize=32)
 def _kernel(sample_rate: float, attenuation_db: float, delay: float, ratio: float) -> ResamplingKernel:
-    """One kernel per design (the stop-band check takes about 0.1 s)."""
+    """One kernel per design (its stop-band check takes about 0.02 s)."""
     return ResamplingKernel.design(sample_rate, attenuation_db=attenuation_db, delay=delay, ratio=ratio)
 
 
