@@ -56,7 +56,11 @@ def write_figures(analysis: Analysis, out: Path) -> list[Path]:
     def spectrum_axes(lo: float, hi: float, name: str, heading: str, marks: dict[str, float]) -> None:
         fig, ax = plt.subplots(figsize=(10, 3.8))
         band = (a.freqs >= lo) & (a.freqs <= hi)
-        ax.semilogy(a.freqs[band], np.maximum(a.amplitude[band], 1e-15), lw=0.6)
+        plotted = np.maximum(a.amplitude[band], 1e-15)
+        ax.set_yscale("log")
+        if plotted.size and plotted.max() <= 1.000001 * plotted.min():   # a flat spectrum: a decade either side
+            ax.set_ylim(plotted[0] / 10.0, plotted[0] * 10.0)
+        ax.plot(a.freqs[band], plotted, lw=0.6)
         top = float(np.max(a.amplitude[band])) if band.any() else 1.0
         for label, hz in marks.items():
             if lo <= hz <= hi:

@@ -256,6 +256,7 @@ def _no_nan(text: str) -> dict:
     return json.loads(text, parse_constant=refuse)
 
 
+@pytest.mark.filterwarnings("error::UserWarning")   # nor a warning from its figures (a flat spectrum's axis)
 @pytest.mark.parametrize("signal", ["step", "impulse", "square", "noise"])
 def test_analysis_json_holds_no_nan_and_lists_what_is_undefined(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                                                  signal: str) -> None:
