@@ -12,8 +12,13 @@ machine disturbs far less than wall time; start-up (imports, compiled-kernel loa
   2. ``RK4 only``: the same at 800 r/min with ``solver.table_memory_mb = 0`` (the general path,
      :mod:`pg_sim_ros.simulation.general`: every point by RK4, as speed schedules, contact loss and the
      fallback use it).
-  3. ``simulate 800`` / ``simulate 1234``: ``pgsim simulate --settle 0.5 --duration 4 --out BAG``, end to end
-     (model, tables, settle, recording with ground truth, bag closed): recorded s per CPU s.
+  3. ``simulate 800`` / ``simulate 1234``: ``pgsim simulate --settle 0.5 --duration D --out BAG`` (bag with
+     ground truth, closed) at D = 4 s and D = ``--long`` (12 s), each in its own child: end to end, the 4-s
+     run's recorded s per CPU s (model, tables, settle and the bag's set-up and close included: what a short
+     run costs a user); per simulated second, issue 14's metric with the start-up differenced out, the extra
+     recorded s per extra CPU s of the long run over the short one (fixed costs cancel). The ratio of the
+     solver alone to the latter is printed for each speed whose solver row was measured too (issue 14: within
+     1.5).
   4. ``run-up``: ``pgsim simulate --profile examples/profile_runup.yaml --settle 0.5`` (400 -> 1200 r/min),
      end to end.
 
@@ -48,9 +53,12 @@ MEASUREMENTS = {
     "run-up": ("simulate", ["--profile", str(ROOT / "examples" / "profile_runup.yaml")]),
 }
 
+#: Recorded seconds of the short ``simulate`` run (the end-to-end figure; the long one is ``--long``).
+SHORT_S = 4.0
+
 _CHILD = r"""
 import json, sys, tempfile, time
-kind, arg = json.loads(sys.argv[1])
+kind, arg, duration = json.loads(sys.argv[1])
 from pg_sim_ros.config import resolve_config
 from pg_sim_ros.simulation.solver import Simulator
 from pg_sim_ros.apps.cli import main
@@ -65,35 +73,59 @@ if kind == "solver":
     print(chunks * 1280 / sim.sample_rate / (time.process_time() - start))
 else:
     with tempfile.TemporaryDirectory() as folder:
-        duration = [] if "--profile" in arg else ["--duration", "4"]
+        span = [] if "--profile" in arg else ["--duration", repr(duration)]
         start = time.process_time()
-        code = main(["simulate", "--preset", "paper", "--settle", "0.5", *duration, *arg, "--out",
+        code = main(["simulate", "--preset", "paper", "--settle", "0.5", *span, *arg, "--out",
                      folder + "/bag", "--json"])
         spent = time.process_time() - start
     assert code == 0
-    print(4.0 / spent, file=sys.stderr)
+    print(spent, file=sys.stderr)
 """
 
 
-def measure(tree: Path, name: str) -> float:
-    """Rate of measurement ``name`` with the code of ``tree`` (one child process)."""
+def measure(tree: Path, name: str, duration: float = SHORT_S) -> float:
+    """One child process with the code of ``tree``: the real-time factor of a ``solver`` measurement, the CPU
+    seconds of a ``simulate`` one (``duration`` recorded seconds; a profile's own duration)."""
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", MPLBACKEND="Agg")
-    done = subprocess.run([sys.executable, "-c", _CHILD, json.dumps(MEASUREMENTS[name])], cwd=tree, env=env,
+    kind, arg = MEASUREMENTS[name]
+    done = subprocess.run([sys.executable, "-c", _CHILD, json.dumps([kind, arg, duration])], cwd=tree, env=env,
                           capture_output=True, text=True, timeout=3600)
     if done.returncode != 0:
         raise RuntimeError(f"{name} in {tree}: exit {done.returncode}\n{done.stderr[-2000:]}")
-    lines = (done.stdout if MEASUREMENTS[name][0] == "solver" else done.stderr).strip().splitlines()
+    lines = (done.stdout if kind == "solver" else done.stderr).strip().splitlines()
     return float(lines[-1])
+
+
+def _rates(name: str, times: dict[float, float]) -> tuple[float, float | None]:
+    """(end to end, per simulated second) of a measurement from its best times: a solver's real-time factor
+    (both), a simulate run's 4 s / CPU s and extra s / extra CPU s of the long run (None: a profile)."""
+    kind, arg = MEASUREMENTS[name]
+    if kind == "solver":
+        return times[0.0], times[0.0]
+    short = times[SHORT_S]
+    if "--profile" in arg:
+        return 4.0 / short, None   # the run-up's 4 s recorded (examples/profile_runup.yaml)
+    (long_s, long_cpu), = ((d, t) for d, t in times.items() if d != SHORT_S)
+    return SHORT_S / short, (long_s - SHORT_S) / (long_cpu - short)
+
+
+def _text(rate: float | None) -> str:
+    return "      -" if rate is None else f"{rate:7.2f}"
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--baseline", default=BASELINE, help="git ref of the baseline version")
     parser.add_argument("--repeats", type=int, default=2, help="runs per measurement and version (best kept)")
+    parser.add_argument("--long", type=float, default=12.0,
+                        help="recorded s of the long simulate run (the per-second rate's; > 4)")
     parser.add_argument("--only", nargs="*", choices=sorted(MEASUREMENTS), help="measurements to run")
     args = parser.parse_args()
+    if not args.long > SHORT_S:
+        parser.error(f"--long {args.long!r} must be > {SHORT_S:g} s")
     names = args.only or list(MEASUREMENTS)
+    results: dict[str, dict[str, tuple[float, float | None]]] = {}
     with tempfile.TemporaryDirectory() as scratch:
         baseline = Path(scratch) / "baseline"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(baseline), args.baseline],
@@ -101,20 +133,40 @@ def main() -> int:
         try:
             for tree in (baseline, ROOT):   # compile (or load) each version's kernels before timing
                 measure(tree, "RK4 only")
-            rows = []
+            print(f"{'':16s} {'baseline':>17s}   {'current':>17s}   current / baseline\n"
+                  f"{'':16s} {'4 s':>8s} {'per s':>8s}   {'4 s':>8s} {'per s':>8s}   {'4 s':>6s} {'per s':>6s}")
             for name in names:
-                best = {"baseline": 0.0, "current": 0.0}
+                kind, arg = MEASUREMENTS[name]
+                durations = [0.0] if kind == "solver" else [SHORT_S] if "--profile" in arg else [SHORT_S, args.long]
+                best: dict[str, dict[float, float]] = {"baseline": {}, "current": {}}
                 for _ in range(args.repeats):
                     for label, tree in (("baseline", baseline), ("current", ROOT)):
-                        best[label] = max(best[label], measure(tree, name))
-                rows.append((name, best["baseline"], best["current"]))
-                print(f"{name:16s} baseline {best['baseline']:7.2f}   current {best['current']:7.2f}   "
-                      f"x{best['current'] / best['baseline']:.2f}", flush=True)
+                        for duration in durations:   # best rate of a solver, least CPU of a simulate run
+                            value = measure(tree, name, duration)
+                            old = best[label].get(duration)
+                            best[label][duration] = value if old is None else \
+                                max(old, value) if kind == "solver" else min(old, value)
+                results[name] = {label: _rates(name, times) for label, times in best.items()}
+                (b4, bs), (c4, cs) = results[name]["baseline"], results[name]["current"]
+                print(f"{name:16s} {_text(b4)} {_text(bs)}   {_text(c4)} {_text(cs)}   x{c4 / b4:5.2f} "
+                      + ("" if bs is None or cs is None else f"x{cs / bs:5.2f}"), flush=True)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(baseline)],
                            capture_output=True)
-    print(f"speed (simulated or recorded s per CPU s, best of {args.repeats}; baseline {args.baseline}): "
-          + ", ".join(f"{n} {c:.1f} (x{c / b:.2f})" for n, b, c in rows))
+    within = []
+    for rpm in ("800", "1234"):   # issue 14: simulate per simulated second within 1.5x of the solver alone
+        if f"solver {rpm}" in results and f"simulate {rpm}" in results:
+            pairs = {label: results[f"solver {rpm}"][label][1] / results[f"simulate {rpm}"][label][1]
+                     for label in ("baseline", "current")}
+            within.append(f"solver / simulate per s at {rpm} r/min {pairs['current']:.2f} "
+                          f"(baseline {pairs['baseline']:.2f})")
+            print(within[-1])
+    print(f"speed (simulated or recorded s per CPU s, best of {args.repeats}; baseline {args.baseline}; simulate: "
+          f"4-s run end to end / per s over {SHORT_S:g} -> {args.long:g} s): "
+          + ", ".join(f"{n} {r['current'][0]:.1f}" + ("" if r['current'][1] is None or n.startswith("solver")
+                      or n == "RK4 only" else f" / {r['current'][1]:.1f}")
+                      + f" (x{r['current'][0] / r['baseline'][0]:.2f})" for n, r in results.items())
+          + ("; " + "; ".join(within) if within else ""))
     return 0
 
 
