@@ -387,3 +387,39 @@ def test_what_rosbags_cannot_open_fails_as_anyreader_says(tmp_path, kind) -> Non
     with pytest.raises(type(direct.value)) as ours:
         read_joint_states(path, "/pg_sim/shafts")
     assert str(ours.value) == str(direct.value)
+
+
+@pytest.mark.parametrize("compress", [True, False])
+def test_messages_written_in_parts_give_rosbags_bytes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                     compress: bool) -> None:
+    """The writer's own MCAP message records (blocks handed over in parts) are byte for byte rosbags' own, over
+    several chunks, with joint states and two streams interleaved: every file of the bag directory is equal."""
+    from pg_sim_ros.io import bags
+
+    rng = np.random.default_rng(5)
+    shafts = "/pg_sim/shafts"
+
+    def write(path: Path) -> None:
+        with ArrayStreamBagWriter(path, [ACC, SPEED], custom_data=CUSTOM, compress=compress,
+                                  joint_state_topics=[shafts]) as bag:
+            for k, block in enumerate(blocks(ACC, [256] * 300 + [7], seed=3)):   # 2.5 MB: three chunks
+                stamp = round(float(block[0, 0]) * 1e9)
+                bag.write(ACC.topic, block, stamp)
+                bag.write_joint_state(shafts, stamp, ("sun", "carrier"), rng.normal(size=2), [0.5, k], [1.0, 2.0])
+                if k % 50 == 0:
+                    bag.write(SPEED.topic, np.array([[k / 100.0, 0.25 * k]]))
+
+    parts, whole = tmp_path / "parts" / "bag", tmp_path / "whole" / "bag"   # the same name: it is in the files
+    write(parts)
+    monkeypatch.setattr(bags, "McapWriter", type(None))     # rosbags' generic path: whole messages
+    rng = np.random.default_rng(5)
+    write(whole)
+    names = sorted(p.name for p in parts.iterdir())
+    assert names == sorted(p.name for p in whole.iterdir()) == ["bag.mcap", "metadata.yaml"]
+    for name in names:
+        assert (parts / name).read_bytes() == (whole / name).read_bytes(), name
+    with (parts / "bag.mcap").open("rb") as stream:
+        summary = make_reader(stream).get_summary()
+    assert summary is not None and len(summary.chunk_indexes) >= 3
+    assert np.array_equal(read_array_streams(parts)[ACC.topic].data,
+                          np.concatenate(blocks(ACC, [256] * 300 + [7], seed=3)))

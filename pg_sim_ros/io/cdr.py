@@ -24,7 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from rosbags.typesys.store import Typestore
 
-__all__ = ["JOINT_STATE", "LABELS", "MSGTYPE", "array_message_cdr", "joint_state_cdr", "writer_typestore"]
+__all__ = ["JOINT_STATE", "LABELS", "MSGTYPE", "array_message_cdr", "array_message_parts", "joint_state_cdr",
+           "writer_typestore"]
 
 MSGTYPE = "std_msgs/msg/Float64MultiArray"
 JOINT_STATE = "sensor_msgs/msg/JointState"
@@ -67,8 +68,15 @@ def array_message_cdr(array: NDArray[np.float64]) -> bytes:
     uint32), the data offset, the data length, padding to 8 bytes (counted from after the header) and the
     float64 data. It is about 20 times faster on a 256 x 4 block.
     """
+    head, data = array_message_parts(array)
+    return head + data.tobytes()
+
+
+def array_message_parts(array: NDArray[np.float64]) -> tuple[bytes, NDArray[np.float64]]:
+    """:func:`array_message_cdr` in two parts, without copying the samples: the bytes before the data and the
+    block as a C-contiguous little-endian float64 array (whose buffer is the rest of the message)."""
     n, cols = array.shape
-    return _array_head(n, cols) + np.ascontiguousarray(array, dtype="<f8").tobytes()
+    return _array_head(n, cols), np.ascontiguousarray(array, dtype="<f8")
 
 
 @lru_cache(maxsize=256)
