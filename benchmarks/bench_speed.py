@@ -3,8 +3,11 @@
 For this checkout and for a baseline commit (``--baseline``, default the last commit before the angle-domain
 engine; checked out into a temporary git worktree), each measurement runs in a fresh child process with that
 version on its path, one after the other, alternating versions ``--repeats`` times (best of them is kept: the
-machine may be shared). Times are the child's CPU time (``time.process_time``, one numba thread), which a busy
-machine disturbs far less than wall time; start-up (imports, compiled-kernel loading) is excluded.
+machine may be shared), after a warm-up run of each (kernels compiled, transition maps and TVMS pieces in the
+disk cache, as for a configuration run before). Times are the child's CPU time (``time.process_time``, one numba
+thread), which a busy machine disturbs far less than wall time; start-up (imports, compiled-kernel loading) is
+excluded. Modules load from bytecode in both versions (``PYTHONDONTWRITEBYTECODE`` is dropped for the children;
+the warm-up writes it), as in an installed package.
 
   1. ``solver 800`` / ``solver 1234``: :class:`Simulator` of the paper preset alone, ``advance(1280)`` over 3 s
      after 0.5 s (the transition tables built): real-time factor (simulated s / CPU s). 1234 r/min has no
@@ -88,6 +91,7 @@ def measure(tree: Path, name: str, duration: float = SHORT_S) -> float:
     seconds of a ``simulate`` one (``duration`` recorded seconds; a profile's own duration)."""
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", MPLBACKEND="Agg")
+    env.pop("PYTHONDONTWRITEBYTECODE", None)   # modules from bytecode, as installed (the warm-up writes it)
     kind, arg = MEASUREMENTS[name]
     done = subprocess.run([sys.executable, "-c", _CHILD, json.dumps([kind, arg, duration])], cwd=tree, env=env,
                           capture_output=True, text=True, timeout=3600)
@@ -131,8 +135,11 @@ def main() -> int:
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(baseline), args.baseline],
                        check=True, capture_output=True)
         try:
-            for tree in (baseline, ROOT):   # compile (or load) each version's kernels before timing
+            for tree in (baseline, ROOT):   # each version's kernels compiled, maps (and TVMS pieces) cached first
                 measure(tree, "RK4 only")
+                for name in names:
+                    if MEASUREMENTS[name][0] == "simulate" and "--profile" not in MEASUREMENTS[name][1]:
+                        measure(tree, name, 0.1)
             print(f"{'':16s} {'baseline':>17s}   {'current':>17s}   current / baseline\n"
                   f"{'':16s} {'4 s':>8s} {'per s':>8s}   {'4 s':>8s} {'per s':>8s}   {'4 s':>6s} {'per s':>6s}")
             for name in names:
