@@ -242,6 +242,8 @@ def _advance(sim: Simulator, driver: ProfileDriver | None, truth: GroundTruth, c
         count -= take
         if count == 0:
             break
+    if len(chunks) == 1:                          # a span at constant conditions: nothing to join (no copies)
+        return chunks[0], truths[0]
     return SimulationChunk.concatenate(chunks), np.concatenate(truths)
 
 

@@ -171,8 +171,11 @@ class GroundTruth:
             self._last = (float(chunk.time[-1]), wrapped[-1], angles[-1])
         sun_hz = chunk.nominal_shaft[:, 2] / _TWO_PI
         windows = {name for slot in FAULT_SLOTS for name in _SLOT_NAMES[slot][1][2:]}
-        flags = [_inside(theta, *intervals[name], closed=name not in windows) for name in EVENTS]
-        return np.column_stack([chunk.time, sun_hz, sun_hz * self._mesh_ratio, angles, *flags])
+        out = np.empty((chunk.time.size, 6 + len(EVENTS)))
+        out[:, 0], out[:, 1], out[:, 2], out[:, 3:6] = chunk.time, sun_hz, sun_hz * self._mesh_ratio, angles
+        for column, name in enumerate(EVENTS, start=6):
+            out[:, column] = _inside(theta, *intervals[name], closed=name not in windows)
+        return out
 
     def events(self) -> dict[str, NDArray[np.float64]]:
         """Per event kind (:data:`EVENTS`), the ``[start, centre, end]`` times (s) of each occurrence seen so far,
@@ -223,13 +226,16 @@ class GroundTruth:
         }
 
     def _unwrap(self, wrapped: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Angles continuous with the previous chunk (forward rotation, less than a turn per sample)."""
+        """Angles continuous with the previous chunk (forward rotation, less than a turn per sample): the previous
+        unwrapped angles plus the running sum of the steps modulo 2 pi, (n, angles)."""
         if not wrapped.shape[0]:
             return wrapped
         previous_wrapped, previous = (wrapped[0], wrapped[0]) if self._last is None else self._last[1:]
-        steps = np.mod(np.diff(np.vstack([previous_wrapped, wrapped]), axis=0), _TWO_PI)
-        out: NDArray[np.float64] = previous + np.cumsum(steps, axis=0)
-        return out
+        series = np.empty((wrapped.shape[1], wrapped.shape[0] + 1))   # one contiguous row per angle
+        series[:, 0], series[:, 1:] = previous_wrapped, wrapped.T
+        out = np.cumsum(_turn_steps(np.diff(series, axis=1)), axis=1)
+        out += previous[:, None]
+        return out.T
 
     def _find_events(self, t: NDArray[np.float64], theta: NDArray[np.float64],
                      intervals: dict[str, tuple[list[tuple[float, float]], float]]) -> None:
@@ -251,6 +257,17 @@ class GroundTruth:
                     for k, when in zip(turns.tolist(), np.interp(level + period * turns, theta, t).tolist()):
                         # the occurrence: the unwrapped rotation of its start (unique across period changes)
                         self._events[name].setdefault(round(start + period * k, 9), [math.nan] * 3)[column] = when
+
+
+def _turn_steps(steps: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.mod(steps, 2 pi)`` bit for bit, in place where every step is shorter than a turn: there the C
+    ``fmod`` numpy's floor remainder starts from is the step itself, to which a negative step adds the period
+    (and a zero is +0), so one masked addition replaces the division."""
+    if not np.all(np.abs(steps) < _TWO_PI):
+        return np.mod(steps, _TWO_PI)
+    steps += 0.0                                  # -0 -> +0, as the remainder gives
+    np.add(steps, _TWO_PI, out=steps, where=steps < 0.0)
+    return steps
 
 
 def _inside(theta: NDArray[np.float64], intervals: list[tuple[float, float]], period: float, *, closed: bool
