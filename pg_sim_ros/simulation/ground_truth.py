@@ -248,15 +248,21 @@ class GroundTruth:
             t = np.concatenate([[self._last[0]], t])
             theta = np.concatenate([[self._last[2][2]], theta])
         lo, hi = float(theta[0]), float(theta[-1])
+        crossings: list[tuple[str, float, float, int, int]] = []   # event kind, start, period, column, turn
+        levels: list[float] = []
         for name, (windows, period) in intervals.items():
             for start, end in windows:
                 for column, level in enumerate((start, 0.5 * (start + end), end)):
                     first = math.floor((lo - level) / period) + 1 if self._last is not None else \
                         math.ceil((lo - level) / period)
-                    turns = np.arange(first, math.floor((hi - level) / period) + 1)
-                    for k, when in zip(turns.tolist(), np.interp(level + period * turns, theta, t).tolist()):
-                        # the occurrence: the unwrapped rotation of its start (unique across period changes)
-                        self._events[name].setdefault(round(start + period * k, 9), [math.nan] * 3)[column] = when
+                    for k in range(first, math.floor((hi - level) / period) + 1):
+                        crossings.append((name, start, period, column, k))
+                        levels.append(level + period * k)
+        if not levels:
+            return
+        for (name, start, period, column, k), when in zip(crossings, np.interp(levels, theta, t).tolist()):
+            # the occurrence: the unwrapped rotation of its start (unique across period changes)
+            self._events[name].setdefault(round(start + period * k, 9), [math.nan] * 3)[column] = when
 
 
 def _turn_steps(steps: NDArray[np.float64]) -> NDArray[np.float64]:
