@@ -16,7 +16,7 @@ the warm-up writes it), as in an installed package.
      :mod:`pg_sim_ros.simulation.general`: every point by RK4, as speed schedules, contact loss and the
      fallback use it).
   3. ``simulate 800`` / ``simulate 1234``: ``pgsim simulate --settle 0.5 --duration D --out BAG`` (bag with
-     ground truth, closed) at D = 4 s and D = ``--long`` (12 s), each in its own child: end to end, the 4-s
+     ground truth, closed) at D = 4 s and D = ``--long`` (20 s), each in its own child: end to end, the 4-s
      run's recorded s per CPU s (model, tables, settle and the bag's set-up and close included: what a short
      run costs a user); per simulated second, issue 14's metric with the start-up differenced out, the extra
      recorded s per extra CPU s of the long run over the short one (fixed costs cancel). The ratio of the
@@ -122,7 +122,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--baseline", default=BASELINE, help="git ref of the baseline version")
     parser.add_argument("--repeats", type=int, default=2, help="runs per measurement and version (best kept)")
-    parser.add_argument("--long", type=float, default=12.0,
+    parser.add_argument("--long", type=float, default=20.0,
                         help="recorded s of the long simulate run (the per-second rate's; > 4)")
     parser.add_argument("--only", nargs="*", choices=sorted(MEASUREMENTS), help="measurements to run")
     args = parser.parse_args()

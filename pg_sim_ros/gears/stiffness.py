@@ -33,8 +33,10 @@ per mesh period) are evaluations of the pieces, for reports, plots and files.
 The pieces of a configuration take about 0.1 s to compute (the fractal fixed point and the tooth compliance
 quadratures of every contact state), a fixed cost of every run; :func:`mesh_stiffness_tables` (the tables a
 :class:`~pg_sim_ros.simulation.solver.Simulator` integrates) therefore keeps them in the disk cache of the
-transition maps (:func:`~pg_sim_ros.simulation.map_cache.cache_folder`, subfolder ``tvms``, the same
-``$PG_SIM_ROS_CACHE`` switch and size bound), by the SHA-256 of everything they are computed from: every field
+transition maps (:func:`~pg_sim_ros.simulation.map_cache.cache_folder`, subfolder ``tvms``: the same
+``$PG_SIM_ROS_CACHE`` switch, least recently used files out beyond its own
+:data:`~pg_sim_ros.simulation.map_cache.MAX_CACHE_BYTES`; about 0.5 MB per configuration of the paper preset),
+by the SHA-256 of everything they are computed from: every field
 of the :class:`MeshModel` (exact: floats by their hex form, nested dataclasses field by field), the sources of
 this package and the numpy and scipy versions. A read-back is the computed pieces bit for bit; a file that
 does not read is ignored and replaced.
