@@ -1,7 +1,8 @@
-"""The disk cache of the TVMS pieces (:func:`pg_sim_ros.gears.stiffness.mesh_stiffness_tables`): a second model of
-the same configuration reads its pieces instead of computing them, and its tables are those computed afresh
-bit for bit, for every kind of fault set; another configuration gets another file; a damaged file is ignored and
-replaced; ``PG_SIM_ROS_CACHE=off`` writes nothing."""
+"""The disk cache of the TVMS pieces (:mod:`pg_sim_ros.gears.piece_cache`, used by
+:func:`~pg_sim_ros.gears.stiffness.mesh_stiffness_tables`): a second model of the same configuration reads its
+pieces instead of computing them, and its tables are those computed afresh bit for bit, for every kind of fault
+set; another configuration gets another file; a damaged file is ignored and replaced; ``PG_SIM_ROS_CACHE=off``
+writes nothing."""
 
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ import numpy as np
 import pytest
 
 from pg_sim_ros.config import resolve_config
-from pg_sim_ros.gears import stiffness
+from pg_sim_ros.gears import piece_cache, stiffness
 from pg_sim_ros.gears.pieces import PiecewiseStiffness
 from pg_sim_ros.gears.stiffness import MeshModel, mesh_stiffness_tables
 
@@ -82,7 +83,7 @@ def test_other_configurations_other_files_damaged_ignored(tmp_path: Path, monkey
     mesh_stiffness_tables(resolve_config("paper", overrides={"fault.r": 0.1500000001}))             # a last digit
     assert len(list(folder.glob("*.npz"))) == 3
 
-    path = stiffness._pieces_file(MeshModel.from_values(values))
+    path = piece_cache.pieces_file(MeshModel.from_values(values))
     assert path is not None and path.exists()
     path.write_bytes(b"not a pieces file")                 # damaged: ignored, computed, replaced
     _assert_same(mesh_stiffness_tables(values), computed)
@@ -105,9 +106,9 @@ def test_cache_off_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
 
 def test_fingerprint_is_exact() -> None:
     model = MeshModel.from_values(resolve_config("paper"))
-    text = stiffness._fingerprint(model)
+    text = piece_cache.fingerprint(model)
     assert float(model.mesh_load).hex() in text and "Pit(" in text and "center_half_thickness=" in text
     nudged = MeshModel.from_values(resolve_config("paper", overrides={"material.poisson_ratio": 0.30000000000000004}))
-    assert stiffness._fingerprint(nudged) != text
+    assert piece_cache.fingerprint(nudged) != text
     with pytest.raises(TypeError):
-        stiffness._fingerprint({"a": 1})
+        piece_cache.fingerprint({"a": 1})

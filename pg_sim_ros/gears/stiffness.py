@@ -30,33 +30,19 @@ inside a piece, a kink of the contact law). The solver integrates across the eve
 (:mod:`pg_sim_ros.integrator`). The uniform samples of :class:`MeshStiffnessTables` (``tvms.points_per_mesh``
 per mesh period) are evaluations of the pieces, for reports, plots and files.
 
-The pieces of a configuration take about 0.1 s to compute (the fractal fixed point and the tooth compliance
-quadratures of every contact state), a fixed cost of every run; :func:`mesh_stiffness_tables` (the tables a
-:class:`~pg_sim_ros.simulation.solver.Simulator` integrates) therefore keeps them in the disk cache of the
-transition maps (:func:`~pg_sim_ros.simulation.map_cache.cache_folder`, subfolder ``tvms``: the same
-``$PG_SIM_ROS_CACHE`` switch, least recently used files out beyond its own
-:data:`~pg_sim_ros.simulation.map_cache.MAX_CACHE_BYTES`; about 0.5 MB per configuration of the paper preset),
-by the SHA-256 of everything they are computed from: every field
-of the :class:`MeshModel` (exact: floats by their hex form, nested dataclasses field by field), the sources of
-this package and the numpy and scipy versions. A read-back is the computed pieces bit for bit; a file that
-does not read is ignored and replaced.
+The pieces a :class:`~pg_sim_ros.simulation.solver.Simulator` integrates (:func:`mesh_stiffness_tables`) are
+kept in a disk cache by a content hash of everything they are computed from (:mod:`.piece_cache`): a second run
+of the same gear set, faults and load reads them instead of computing them again (0.1 s).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
 import math
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
-from functools import cache
-from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-import scipy
 from scipy.optimize import brentq
 from numpy.typing import ArrayLike, NDArray
 
@@ -64,6 +50,7 @@ from ..errors import ModelError
 from .contact import composite_modulus, equivalent_radius, hertz_contact_stiffness
 from .fractal import FractalSurface, fractal_contact_stiffness
 from .geometry import Mesh, PlanetaryGeometry
+from .piece_cache import load_pieces, store_pieces
 from .pieces import PiecewiseStiffness
 from .tables import MeshName, MeshStiffnessTables
 from .faults import ToothDamage, ToothFault, tooth_faults
@@ -533,91 +520,19 @@ _Pieces = tuple[PiecewiseStiffness, PiecewiseStiffness, PiecewiseStiffness | Non
                 tuple[PiecewiseStiffness, ...]]
 
 
-def _fingerprint(value: Any) -> str:
-    """Exact text of a model field: dataclasses field by field (every field, in or out of their repr), floats as
-    hex, arrays by dtype, shape and the SHA-256 of their bytes. Raises TypeError for any other type."""
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return f"{type(value).__qualname__}(" + ",".join(
-            f"{f.name}={_fingerprint(getattr(value, f.name))}" for f in dataclasses.fields(value)) + ")"
-    if isinstance(value, (tuple, list)):
-        return "(" + ",".join(_fingerprint(v) for v in value) + ")"
-    if isinstance(value, np.ndarray):
-        data = np.ascontiguousarray(value)
-        return f"array({data.dtype.str},{data.shape},{hashlib.sha256(data.tobytes()).hexdigest()})"
-    if isinstance(value, (float, np.floating)):
-        return float(value).hex()
-    if value is None or isinstance(value, (bool, int, str, np.integer)):
-        return repr(value)
-    raise TypeError(f"no exact fingerprint of a {type(value).__name__}")
-
-
-@cache
-def _source_digest() -> bytes:
-    """SHA-256 of this package's sources and the numpy and scipy versions (what else the pieces depend on)."""
-    digest = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
-    for path in sorted(Path(__file__).parent.glob("*.py")):
-        digest.update(path.name.encode() + b"\0" + path.read_bytes())
-    return digest.digest()
-
-
-def _pieces_file(model: MeshModel) -> Path | None:
-    """The cache file of ``model``'s pieces (module notes), or None: the cache is off or a field has no exact
-    fingerprint."""
-    from ..simulation.map_cache import cache_folder
-
-    folder = cache_folder()
-    try:
-        text = _fingerprint(model)
-    except TypeError:
-        return None
-    if folder is None:
-        return None
-    return folder / "tvms" / f"{hashlib.sha256(_source_digest() + text.encode()).hexdigest()}.npz"
-
-
 def _cached_pieces(model: MeshModel) -> _Pieces:
-    """:meth:`MeshModel.pieces` of ``model``, read from the disk cache or computed and stored (module notes)."""
-    path = _pieces_file(model)
-    if path is not None:
-        try:
-            with np.load(path) as stored:
-                arrays = {name: np.ascontiguousarray(stored[name]) for name in stored.files}
-            os.utime(path)                       # recently used
-            return _unpacked(model, arrays)
-        except (OSError, ValueError, KeyError, EOFError):
-            pass                                 # absent or damaged: computed and replaced
-    pieces = model.pieces()
-    if path is not None:
-        _store(path, pieces)
-    return pieces
-
-
-def _store(path: Path, pieces: _Pieces) -> None:
-    """Write ``pieces`` to ``path`` atomically (a temporary name, then a rename; a cache that cannot be written is
-    skipped) and keep the folder within the cache's size bound."""
-    from ..simulation.map_cache import _prune
-
-    combined, healthy, wear, healthy_rows, alone = pieces
-    named = {"combined": combined, "healthy": healthy, "healthy_rows": healthy_rows,
-             **({"wear": wear} if wear is not None else {}), **{f"alone{i}": p for i, p in enumerate(alone)}}
-    arrays = {f"{name}.{part}": getattr(p, part) for name, p in named.items() for part in ("breaks", "coefficients")}
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=".tvms-", suffix=".npz", dir=path.parent)
-        with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, **arrays)
-        os.replace(temporary, path)
-        _prune(path.parent)
-    except OSError:
-        return
-
-
-def _unpacked(model: MeshModel, arrays: dict[str, NDArray[np.float64]]) -> _Pieces:
-    """The pieces stored by :func:`_store` (KeyError when one is missing)."""
-    def piece(name: str) -> PiecewiseStiffness:
-        return PiecewiseStiffness(breaks=arrays[f"{name}.breaks"], coefficients=arrays[f"{name}.coefficients"])
-
-    combined = piece("combined")
-    alone = (combined,) if len(model.faults) == 1 else tuple(piece(f"alone{i}") for i in range(len(model.faults)))
+    """:meth:`MeshModel.pieces` of ``model``, read from the disk cache when computed before, else computed and
+    stored (:mod:`.piece_cache`)."""
+    count = len(model.faults)
+    each = [f"alone{i}" for i in range(count)] if count > 1 else []   # one fault: its pieces are the combined
     worn = model.worn("sun") or model.worn("ring")
-    return combined, piece("healthy"), piece("wear") if worn else None, piece("healthy_rows"), alone
+    stored = load_pieces(model, ["combined", "healthy", "healthy_rows", *(["wear"] if worn else []), *each])
+    if stored is not None:
+        combined = stored["combined"]
+        alone = (combined,) if count == 1 else tuple(stored[name] for name in each)
+        return combined, stored["healthy"], stored.get("wear"), stored["healthy_rows"], alone
+    pieces = model.pieces()
+    combined, healthy, wear, healthy_rows, alone = pieces
+    store_pieces(model, {"combined": combined, "healthy": healthy, "healthy_rows": healthy_rows,
+                         **({"wear": wear} if wear is not None else {}), **dict(zip(each, alone))})
+    return pieces
