@@ -394,7 +394,7 @@ def test_messages_written_in_parts_give_rosbags_bytes(tmp_path: Path, monkeypatc
                                                      compress: bool) -> None:
     """The writer's own MCAP message records (blocks handed over in parts) are byte for byte rosbags' own, over
     several chunks, with joint states and two streams interleaved: every file of the bag directory is equal."""
-    from pg_sim_ros.io import bags
+    from pg_sim_ros.io import mcap_records
 
     rng = np.random.default_rng(5)
     shafts = "/pg_sim/shafts"
@@ -411,7 +411,7 @@ def test_messages_written_in_parts_give_rosbags_bytes(tmp_path: Path, monkeypatc
 
     parts, whole = tmp_path / "parts" / "bag", tmp_path / "whole" / "bag"   # the same name: it is in the files
     write(parts)
-    monkeypatch.setattr(bags, "McapWriter", type(None))     # rosbags' generic path: whole messages
+    monkeypatch.setattr(mcap_records, "McapWriter", type(None))     # rosbags' generic path: whole messages
     rng = np.random.default_rng(5)
     write(whole)
     names = sorted(p.name for p in parts.iterdir())
@@ -423,3 +423,21 @@ def test_messages_written_in_parts_give_rosbags_bytes(tmp_path: Path, monkeypatc
     assert summary is not None and len(summary.chunk_indexes) >= 3
     assert np.array_equal(read_array_streams(parts)[ACC.topic].data,
                           np.concatenate(blocks(ACC, [256] * 300 + [7], seed=3)))
+
+
+@pytest.mark.parametrize("release, in_parts", [("0.11.9", True), ("0.11.12", True), ("0.12.0", False),
+                                               ("0.10.4", False), ("1.0.0", False)])
+def test_messages_go_in_parts_only_with_the_rosbags_releases_checked(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                                    release: str, in_parts: bool) -> None:
+    """The writer replaces rosbags' message write (its private chunk state) only for the releases it reproduces;
+    with any other it hands whole messages to rosbags, and the bag reads back the same either way."""
+    from pg_sim_ros.io import mcap_records
+
+    monkeypatch.setattr(mcap_records, "_rosbags_release", lambda: release)
+    path = tmp_path / "bag"
+    data = np.concatenate(blocks(ACC, [256, 7], seed=4))
+    with ArrayStreamBagWriter(path, [ACC], custom_data=CUSTOM) as bag:
+        assert bag._in_parts is in_parts
+        for block in blocks(ACC, [256, 7], seed=4):
+            bag.write(ACC.topic, block, round(float(block[0, 0]) * 1e9))
+    assert np.array_equal(read_array_streams(path)[ACC.topic].data, data)

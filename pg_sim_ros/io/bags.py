@@ -31,7 +31,6 @@ import json
 import math
 import os
 import re
-import struct
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
@@ -43,14 +42,14 @@ from typing import Any
 import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
-from rosbags.interfaces import Connection, Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, ReaderError, StoragePlugin, Writer
-from rosbags.rosbag2.storage_mcap import McapWriter
 from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from .cdr import JOINT_STATE, MSGTYPE, array_message_cdr, array_message_parts, joint_state_cdr, writer_typestore
 from .cdr import LABELS as _LABELS
+from .mcap_records import write_mcap_message, writes_in_parts
 from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayout, check_layout, sample_time_ns,
                        stream_topic)
 from .writer_lock import WriterLock
@@ -68,13 +67,6 @@ _TOPIC_RE = re.compile(r"(/[A-Za-z_][A-Za-z0-9_]*)+")
 _INFINITE = QosTime(9223372036, 854775807)  # rmw's "infinite" duration, as rosbag2 (Jazzy) writes it
 _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability.VOLATILE, _INFINITE,
                 _INFINITE, QosLiveliness.AUTOMATIC, _INFINITE, False)
-#: MCAP message record head: opcode 0x05, record length, channel id, sequence (0, as rosbags writes it), log time
-#: and publish time (both the log time) [2]_.
-_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
-#: Bytes of a message record's content before the message data (channel id, sequence and the two times).
-_MESSAGE_FIELDS = 22
-#: rosbags' uncompressed MCAP chunk size after which it closes the chunk (``McapWriter.write``).
-_CHUNK_BYTES = 2**20
 #: PyYAML's safe loader, its C (LibYAML) version where built: the same documents 15 times faster (a bag's
 #: ``metadata.yaml`` with its custom data: 3 ms against 42 ms).
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
@@ -297,9 +289,9 @@ class ArrayStreamBagWriter:
         writer.open()
         if compress and getattr(writer.storage, "compression", "") == "zstd":   # rosbags' MCAP storage: its level
             writer.storage.compressor = partial(writer.storage.compressor, level=ZSTD_LEVEL)
-        self._in_parts = type(writer.storage) is McapWriter   # messages handed over in parts (faster, same bytes)
+        self._in_parts = writes_in_parts(writer.storage)   # messages handed over in parts: faster, the same bytes
         if self._in_parts:
-            writer.storage.write = partial(_write_mcap_message, writer.storage)
+            writer.storage.write = partial(write_mcap_message, writer.storage)
         self._lock = WriterLock(self.path)  # a repair leaves the bag alone while this writer lives
         self._lock.acquire()
         self._writer: Writer | None = writer
@@ -412,30 +404,6 @@ class ArrayStreamBagWriter:
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  traceback: TracebackType | None) -> None:
         self.close()  # also on an exception, so that the messages written so far stay readable
-
-
-def _write_mcap_message(storage: McapWriter, connection: Connection, timestamp: int,
-                        data: bytes | memoryview | tuple[bytes, NDArray[np.float64]]) -> None:
-    """``McapWriter.write`` of rosbags (0.11) for a message given whole or as :func:`array_message_parts`: the
-    same message record, chunk index entries and statistics, byte for byte (tested), with the record's head
-    packed at once and the samples copied once, straight from the block, into the chunk (instead of the message
-    bytes built, then copied into a record buffer and from there into the chunk)."""
-    parts = data if isinstance(data, tuple) else (data,)
-    size = sum(part.nbytes if isinstance(part, np.ndarray) else len(part) for part in parts)
-    cid = connection.id
-    storage.message_start_time = min(timestamp, storage.message_start_time)
-    storage.message_end_time = max(timestamp, storage.message_end_time)
-    storage.channel_stats[cid] += 1
-    chunk = storage.chunk
-    chunk.message_start_time = min(timestamp, chunk.message_start_time)
-    chunk.message_end_time = max(timestamp, chunk.message_end_time)
-    bio = chunk.bio
-    chunk.msgs[cid].append((timestamp, bio.tell()))
-    bio.write(_MESSAGE_HEAD.pack(0x05, _MESSAGE_FIELDS + size, cid, 0, timestamp, timestamp))
-    for part in parts:
-        bio.write(part)
-    if bio.tell() > _CHUNK_BYTES:
-        storage.close_chunk()
 
 
 class _KnownTypesReader:
