@@ -29,6 +29,7 @@ References
 from __future__ import annotations
 
 from collections.abc import Sequence
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -76,11 +77,17 @@ def _standardised_moment(x: ArrayLike, order: int, axis: int) -> NDArray[np.floa
     """``m_k / m_2^(k/2)`` with the central moments ``m_k = mean((x - mean x)^k)`` (biased, as in [1]_), computed as
     ``mean(z^k)`` of the z-scores ``z = (x - mean x) / sqrt(m_2)``: the same value, without the overflow of
     ``m_8`` for signals above about 1e38 (nan for a constant signal)."""
+    return _standardised_moments(x, (order,), axis)[0]
+
+
+def _standardised_moments(x: ArrayLike, orders: Sequence[int], axis: int = -1
+                          ) -> list[NDArray[np.float64] | float]:
+    """:func:`_standardised_moment` of each of ``orders``, the z-scores formed once."""
     x = np.asarray(x, dtype=float)
     centred = x - np.mean(x, axis=axis, keepdims=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         z = centred / np.sqrt(np.mean(centred * centred, axis=axis, keepdims=True))
-    return np.mean(z**order, axis=axis)
+    return [np.mean(z**order, axis=axis) for order in orders]
 
 
 def kurtosis(x: ArrayLike, *, axis: int = -1) -> NDArray[np.float64] | float:
@@ -156,11 +163,16 @@ def _amplitude_spectrum(x: NDArray[np.float64], fs: float) -> tuple[NDArray[np.f
     """One-sided peak-amplitude spectrum along the last axis, rectangular window: ``2 |X_k| / N`` (DC and an even
     length's Nyquist bin not doubled), so a sine on a bin reads its amplitude."""
     n = x.shape[-1]
-    amplitude = 2.0 * np.abs(np.fft.rfft(x, axis=-1)) / n
+    return np.fft.rfftfreq(n, 1.0 / fs), _peak_amplitude(np.fft.rfft(x, axis=-1), n)
+
+
+def _peak_amplitude(spectrum: NDArray[np.complex128], n: int) -> NDArray[np.float64]:
+    """The amplitudes of :func:`_amplitude_spectrum` from the rfft ``spectrum`` of ``n`` samples."""
+    amplitude = 2.0 * np.abs(spectrum) / n
     amplitude[..., 0] /= 2.0
     if n % 2 == 0:
         amplitude[..., -1] /= 2.0
-    return np.fft.rfftfreq(n, 1.0 / fs), amplitude
+    return amplitude
 
 
 def _nearest_bins(lines_hz: NDArray[np.float64], n: int, fs: float) -> NDArray[np.intp]:
@@ -207,6 +219,12 @@ def fm0(x: ArrayLike, fs: float, mesh_hz: float, harmonics: int | None = None, *
     """
     x = np.moveaxis(np.asarray(x, dtype=float), axis, -1)
     _, amplitude = _amplitude_spectrum(x, fs)
+    return _fm0(x, amplitude, fs, mesh_hz, harmonics)
+
+
+def _fm0(x: NDArray[np.float64], amplitude: NDArray[np.float64], fs: float, mesh_hz: float, harmonics: int | None
+         ) -> NDArray[np.float64] | float:
+    """:func:`fm0` of ``x`` (time on the last axis) from its :func:`_amplitude_spectrum` ``amplitude``."""
     bins = _nearest_bins(_mesh_harmonics(fs, mesh_hz, harmonics), x.shape[-1], fs)
     return np.ptp(x, axis=-1) / amplitude[..., bins].sum(axis=-1)
 
@@ -263,7 +281,33 @@ def regular_and_difference(x: ArrayLike, fs: float, mesh_hz: float, shaft_hz: fl
     (True, True)
     """
     x = np.moveaxis(np.asarray(x, dtype=float), axis, -1)
+    signals = _split(x, np.fft.rfft(x, axis=-1), fs, mesh_hz, shaft_hz, sidebands, bandwidth_hz, shaft_harmonics)
+    return tuple(np.moveaxis(s, -1, axis) for s in signals)  # type: ignore[return-value]
+
+
+def _split(x: NDArray[np.float64], spectrum: NDArray[np.complex128], fs: float, mesh_hz: float,
+           shaft_hz: float | None = None, sidebands: int = 1, bandwidth_hz: float | None = None,
+           shaft_harmonics: int = 2) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """:func:`regular_and_difference` of ``x`` (time on the last axis) from its rfft ``spectrum``."""
     n = x.shape[-1]
+    residual_lines, difference_lines = _removed_bins(
+        n, float(fs), float(mesh_hz), None if shaft_hz is None else float(shaft_hz), int(sidebands),
+        None if bandwidth_hz is None else float(bandwidth_hz), int(shaft_harmonics))
+    residual = np.fft.irfft(np.where(residual_lines, 0.0, spectrum), n, axis=-1)
+    if difference_lines is None:
+        difference = residual
+    else:
+        difference = np.fft.irfft(np.where(difference_lines, 0.0, spectrum), n, axis=-1)
+    return x - difference, residual, difference
+
+
+@lru_cache(maxsize=64)
+def _removed_bins(n: int, fs: float, mesh_hz: float, shaft_hz: float | None, sidebands: int,
+                  bandwidth_hz: float | None, shaft_harmonics: int
+                  ) -> tuple[NDArray[np.bool_], NDArray[np.bool_] | None]:
+    """The rfft bins of ``n`` samples that :func:`regular_and_difference` zeroes for the residual and for the
+    difference (None without ``shaft_hz``: the difference is the residual); read-only, computed once per
+    arguments (a run's averages share them)."""
     bins = n // 2 + 1
     half = 0.0 if bandwidth_hz is None else float(bandwidth_hz) * n / fs  # half-width in bins
 
@@ -282,16 +326,14 @@ def regular_and_difference(x: ArrayLike, fs: float, mesh_hz: float, shaft_hz: fl
     removed = mask(mesh)
     if shaft_hz is not None:
         removed |= mask(shaft_hz * np.arange(1, shaft_harmonics + 1))
-    spectrum = np.fft.rfft(x, axis=-1)
-    residual = np.fft.irfft(np.where(removed, 0.0, spectrum), n, axis=-1)
+    residual = removed.copy()
+    residual.flags.writeable = False
     if shaft_hz is None:
-        difference = residual
-    else:
-        offsets = shaft_hz * np.arange(1, sidebands + 1)
-        removed |= mask((mesh[:, None] + np.concatenate([-offsets, offsets])[None, :]).ravel())
-        difference = np.fft.irfft(np.where(removed, 0.0, spectrum), n, axis=-1)
-    regular = x - difference
-    return tuple(np.moveaxis(s, -1, axis) for s in (regular, residual, difference))  # type: ignore[return-value]
+        return residual, None
+    offsets = shaft_hz * np.arange(1, sidebands + 1)
+    removed |= mask((mesh[:, None] + np.concatenate([-offsets, offsets])[None, :]).ravel())
+    removed.flags.writeable = False
+    return residual, removed
 
 
 def energy_ratio(x: ArrayLike, fs: float, mesh_hz: float, shaft_hz: float | None = None, sidebands: int = 1,

@@ -35,12 +35,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import stats
 
-from .features import _amplitude_spectrum, fm0, kurtosis, m6a, m8a, na4, regular_and_difference, rms
+from .features import _fm0, _peak_amplitude, _split, _standardised_moments, na4, rms
 
 __all__ = ["USABLE_BANDWIDTH", "GearSignals", "gear_signals", "na4_star", "nb4", "sideband_level_factor",
            "tsa_indicators"]
@@ -67,6 +68,8 @@ class GearSignals:
         Teeth ``Z`` of the averaged gear (the mesh order).
     dominant_harmonic : int
         Mesh harmonic ``k`` of the largest amplitude below ``max_order``.
+    spectrum : ndarray, complex
+        rfft of ``average`` (bin ``j`` the order ``j``).
     """
 
     average: NDArray[np.float64]
@@ -76,13 +79,14 @@ class GearSignals:
     envelope: NDArray[np.float64]
     teeth: int
     dominant_harmonic: int
+    spectrum: NDArray[np.complex128]
 
-    @property
+    @cached_property
     def residual_moments(self) -> tuple[float, float]:
         """Second and fourth central moments of the residual (biased, as NA4 takes them)."""
         return _moments(self.residual)
 
-    @property
+    @cached_property
     def envelope_moments(self) -> tuple[float, float]:
         """Second and fourth central moments of the envelope."""
         return _moments(self.envelope)
@@ -124,7 +128,8 @@ def gear_signals(average: ArrayLike, teeth: int, max_order: float) -> GearSignal
     spectrum = np.fft.rfft(x)
     spectrum[int(np.floor(max_order)) + 1:] = 0.0
     x = np.fft.irfft(spectrum, m)
-    regular, residual, difference = regular_and_difference(x, float(m), float(teeth), 1.0)
+    limited = np.fft.rfft(x)
+    regular, residual, difference = _split(x, limited, float(m), float(teeth), 1.0)
     harmonics = np.arange(1, int(max_order // teeth) + 1)
     k = int(harmonics[np.argmax(np.abs(spectrum[harmonics * teeth]))])
     band = np.zeros(spectrum.size, dtype=bool)
@@ -133,7 +138,7 @@ def gear_signals(average: ArrayLike, teeth: int, max_order: float) -> GearSignal
     analytic[:spectrum.size] = np.where(band, 2.0 * spectrum, 0.0)
     envelope = np.abs(np.fft.ifft(analytic))
     return GearSignals(average=x, regular=regular, residual=residual, difference=difference, envelope=envelope,
-                       teeth=int(teeth), dominant_harmonic=k)
+                       teeth=int(teeth), dominant_harmonic=k, spectrum=limited)
 
 
 def sideband_level_factor(average: ArrayLike, teeth: int, harmonic: int = 1) -> float:
@@ -146,7 +151,12 @@ def sideband_level_factor(average: ArrayLike, teeth: int, harmonic: int = 1) -> 
     True
     """
     x = np.asarray(average, dtype=float)
-    _, amplitude = _amplitude_spectrum(x, float(x.size))
+    return _sideband_level_factor(x, _peak_amplitude(np.fft.rfft(x), x.size), teeth, harmonic)
+
+
+def _sideband_level_factor(x: NDArray[np.float64], amplitude: NDArray[np.float64], teeth: int, harmonic: int
+                           ) -> float:
+    """:func:`sideband_level_factor` of ``x`` from its peak-amplitude spectrum."""
     centre = harmonic * teeth
     return float((amplitude[centre - 1] + amplitude[centre + 1]) / np.std(x))
 
@@ -201,12 +211,14 @@ def tsa_indicators(signals: GearSignals, *, history: Sequence[GearSignals] = (),
     s = signals
     m = s.average.size
     records = [*history, s]
-    out = {"fm0": float(fm0(s.average, float(m), float(s.teeth), int((m // 2) // s.teeth))),
-           "fm4": float(kurtosis(s.difference)), "m6a": float(m6a(s.difference)), "m8a": float(m8a(s.difference)),
+    amplitude = _peak_amplitude(s.spectrum, m)  # of the average, for FM0 and the sidebands
+    fm4, m6a, m8a = _standardised_moments(s.difference, (4, 6, 8))
+    out = {"fm0": float(_fm0(s.average, amplitude, float(m), float(s.teeth), int((m // 2) // s.teeth))),
+           "fm4": float(fm4), "m6a": float(m6a), "m8a": float(m8a),
            "energy_ratio": float(rms(s.difference) / rms(s.regular)),
            "na4": _running_ratio([r.residual_moments for r in records]),
            "nb4": _running_ratio([r.envelope_moments for r in records]),
-           "sideband_level_factor": sideband_level_factor(s.average, s.teeth, s.dominant_harmonic),
+           "sideband_level_factor": _sideband_level_factor(s.average, amplitude, s.teeth, s.dominant_harmonic),
            "dominant_mesh_harmonic": float(s.dominant_harmonic)}
     if baseline_residual_variance is not None:
         out["na4_star"] = na4_star(s.residual, baseline_residual_variance)

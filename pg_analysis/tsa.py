@@ -40,11 +40,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 from scipy.interpolate import CubicSpline
+from scipy.linalg import solve_banded
 
 from .kinematics import PlanetaryKinematics
 
@@ -114,9 +116,51 @@ def _resample(x: NDArray[np.float64], t: NDArray[np.float64], times: NDArray[np.
     Munck's remedy for the interpolation error near the Nyquist frequency, which a spline on the raw samples
     turns into spurious orders (with content up to 0.4 fs, kurtosis errors of several units)."""
     pad = min(_PAD, x.size - 1)  # mirrored ends keep the filter's start and end transients off the record
-    fine = signal.resample_poly(np.pad(x, pad, mode="reflect"), OVERSAMPLING, 1)
+    fine = signal.resample_poly(np.pad(x, pad, mode="reflect"), OVERSAMPLING, 1, window=_upsampling_taps())
     step = (t[-1] - t[0]) / (t.size - 1) / OVERSAMPLING
-    return CubicSpline(t[0] + step * (np.arange(fine.size) - pad * OVERSAMPLING), fine)(times)
+    return _spline_at(t[0] + step * (np.arange(fine.size) - pad * OVERSAMPLING), fine, times)
+
+
+@lru_cache(maxsize=1)
+def _upsampling_taps() -> NDArray[np.float64]:
+    """The FIR that :func:`scipy.signal.resample_poly` designs for an upsampling by :data:`OVERSAMPLING` with its
+    default Kaiser window (beta 5, half-length 10 input samples, cut-off at the input's Nyquist frequency), designed
+    once (read-only; ``resample_poly`` copies it)."""
+    taps = signal.firwin(2 * 10 * OVERSAMPLING + 1, 1.0 / OVERSAMPLING, window=("kaiser", 5.0))
+    taps.flags.writeable = False
+    return taps
+
+
+def _spline_at(knots: NDArray[np.float64], y: NDArray[np.float64], at: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The not-a-knot cubic spline through ``(knots, y)`` (``knots`` increasing) at ``at``: the arithmetic of
+    :class:`scipy.interpolate.CubicSpline` (the same tridiagonal system for the knot slopes, solved by the same
+    LAPACK routine, and the same power-form evaluation, so the same numbers), without its input checks and
+    with the polynomial coefficients of only the intervals ``at`` falls in (outside the knots, the end
+    intervals' polynomials, as ``CubicSpline`` extrapolates). Fewer than four knots: ``CubicSpline`` itself."""
+    n = knots.size
+    if n < 4:
+        return np.asarray(CubicSpline(knots, y)(at), dtype=float)
+    dx = np.diff(knots)
+    slope = np.diff(y) / dx
+    banded = np.zeros((3, n))  # upper, main and lower diagonal
+    rhs = np.empty((n, 1))
+    banded[1, 1:-1] = 2 * (dx[:-1] + dx[1:])
+    banded[0, 2:] = dx[:-1]
+    banded[-1, :-2] = dx[1:]
+    rhs[1:-1, 0] = 3 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
+    d = knots[2] - knots[0]  # not-a-knot at the start: the third derivative continuous at knots[1]
+    banded[1, 0], banded[0, 1] = dx[1], d
+    rhs[0, 0] = ((dx[0] + 2 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
+    d = knots[-1] - knots[-3]  # and at the end
+    banded[1, -1], banded[-1, -2] = dx[-2], d
+    rhs[-1, 0] = (dx[-1] ** 2 * slope[-2] + (2 * d + dx[-1]) * dx[-2] * slope[-1]) / d
+    slopes = solve_banded((1, 1), banded, rhs, overwrite_ab=True, overwrite_b=True, check_finite=False)[:, 0]
+    i = np.clip(np.searchsorted(knots, at, side="right") - 1, 0, n - 2)
+    h, s0 = dx[i], slopes[i]
+    cubic = (s0 + slopes[i + 1] - 2 * slope[i]) / h  # CubicHermiteSpline's coefficients of interval i
+    z = at - knots[i]
+    z2 = z * z
+    return y[i] + s0 * z + ((slope[i] - s0) / h - cubic) * z2 + cubic / h * (z2 * z)
 
 
 def planet_window(carrier_angle: ArrayLike, *, sensor_angle: float, planet_angle: float, planets: int
@@ -201,7 +245,7 @@ def planet_average(x: ArrayLike, t: ArrayLike, carrier_angle: ArrayLike, kinemat
                          "least one complete revolution is needed")
     index = first + np.arange(count)
     grid = TWO_PI * index / samples_per_rev
-    values = _resample(np.asarray(x, dtype=float), t, CubicSpline(phi, t)(grid))
+    values = _resample(np.asarray(x, dtype=float), t, _spline_at(phi, t, grid))
     if sensor_angle is None:
         weights = np.ones_like(values)
     else:
