@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from ...gears.stiffness import MeshStiffnessTables
 
 __all__ = ["CASES_DIR", "INDICATORS", "PARTIAL_DIR", "CaseTask", "Format", "content_hash", "failed_row",
-           "manifest_indicator", "output_name", "run_case"]
+           "manifest_indicator", "output_name", "run_case", "tables_key"]
 
 Format = Literal["bag", "npz"]
 CASES_DIR = "cases"
@@ -186,7 +186,7 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
     row.config = dict(config)
     row.label, row.severity = fault_label(config)
     row.faults = fault_labels(config)
-    start = config if task.profile is None else config.updated(task.profile.start_values())
+    start = _start_values(task, config)
     with _timed(row, "model_s"):      # mesh stiffness (TVMS) tables and the dynamic model
         model = DynamicModel.from_values(start, _shared_tables(start))
     row.kinematics = model.kinematics.as_dict()
@@ -211,15 +211,38 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
     row.path = f"{CASES_DIR}/{name}"
 
 
+def tables_key(task: CaseTask) -> str:
+    """What a case's TVMS tables depend on (the values of the keys by which
+    :meth:`~pg_sim_ros.simulation.solver.Simulator.update` keeps them, at the start of the profile): cases of
+    equal keys share their tables on a worker (:func:`_shared_tables`), so the local pool gives them to one worker.
+
+    Raises
+    ------
+    ConfigError
+        When the case's values break a rule (the case itself then fails with it).
+    """
+    return _values_key(_start_values(task, task.base.updated(task.overrides)))
+
+
+def _start_values(task: CaseTask, config: Config) -> Config:
+    """The case's values at the start of its profile (its own values without a profile)."""
+    return config if task.profile is None else config.updated(task.profile.start_values())
+
+
+def _values_key(values: Config) -> str:
+    from ...simulation.solver import TVMS_PREFIXES
+
+    return repr(sorted((k, v) for k, v in values.items() if k.startswith(TVMS_PREFIXES)))
+
+
 def _shared_tables(values: Config) -> MeshStiffnessTables:
     """The TVMS tables of ``values``, shared by the cases a worker runs whose values agree in every key the tables
     depend on (e.g. a speed axis): the tables are a function of those keys alone (the rule by which
     :meth:`~pg_sim_ros.simulation.solver.Simulator.update` keeps them), so a case gets the same tables, and the
     same recording, as when it computes them itself. The last :data:`_TABLES_KEPT` are kept."""
     from ...gears.stiffness import mesh_stiffness_tables
-    from ...simulation.solver import TVMS_PREFIXES
 
-    key = repr(sorted((k, v) for k, v in values.items() if k.startswith(TVMS_PREFIXES)))
+    key = _values_key(values)
     tables = _TABLES.pop(key, None) or mesh_stiffness_tables(values)
     _TABLES[key] = tables             # the most recently used last
     while len(_TABLES) > _TABLES_KEPT:

@@ -34,15 +34,18 @@ import shutil
 import signal
 import sys
 import time
-from collections.abc import Iterator, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from contextlib import contextmanager
+from collections import deque
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
 
 from ...errors import PgSimError
-from .case import CASES_DIR, PARTIAL_DIR, CaseTask, Format, content_hash, failed_row, output_name, run_case
+from .case import (CASES_DIR, PARTIAL_DIR, CaseTask, Format, content_hash, failed_row, output_name, run_case,
+                   tables_key)
 from .spec import SweepSpec, json_ready
 
 __all__ = ["MANIFEST_CSV", "MANIFEST_JSON", "SweepError", "SweepResult", "run_sweep"]
@@ -276,16 +279,91 @@ def _results(tasks: Sequence[CaseTask], workers: int | None, scheduler: str | No
     return _local_results(tasks, min(workers or os.cpu_count() or 1, len(tasks)))
 
 
-def _local_results(tasks: Sequence[CaseTask], workers: int) -> Iterator[dict[str, Any]]:
+def _local_results(tasks: Sequence[CaseTask], workers: int,
+                   run: Callable[[CaseTask], dict[str, Any]] = run_case) -> Iterator[dict[str, Any]]:
+    """Rows of ``tasks`` run by ``run`` on ``workers`` local processes, each fed one case at a time by a
+    :class:`_Dispatch` (the cases of one TVMS table set to one worker). A worker that dies fails its case; the
+    cases it would have run go to the others (all fail only when every worker has died)."""
     context = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_die_with_parent) as pool:
-        futures = {pool.submit(run_case, task): task for task in tasks}
+    dispatch = _Dispatch(tasks, workers)
+    running: dict[Future[dict[str, Any]], tuple[int, CaseTask]] = {}
+    with ExitStack() as stack:
+        pools = [stack.enter_context(ProcessPoolExecutor(max_workers=1, mp_context=context,
+                                                         initializer=_die_with_parent)) for _ in range(workers)]
+
+        def submit(worker: int) -> None:
+            task = dispatch.next_for(worker)
+            if task is None:
+                return
+            try:
+                running[pools[worker].submit(run, task)] = (worker, task)
+            except BrokenProcessPool:  # the worker died with its last case: the others take its cases
+                dispatch.retire(worker, task)
+                for other in range(workers):
+                    if other not in {w for w, _ in running.values()}:
+                        submit(other)
+
         try:
-            for future in as_completed(futures):
-                yield _row(future, futures[future])
+            for worker in range(workers):
+                submit(worker)
+            while running:
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for future in done:
+                    worker, task = running.pop(future)
+                    yield _row(future, task)
+                    submit(worker)
+            for task in dispatch.unassigned():  # every worker died
+                yield failed_row(task, "worker failed: every worker process of the sweep died")
         finally:
-            for future in futures:
+            for future in running:
                 future.cancel()
+
+
+class _Dispatch:
+    """Which case each local worker runs next: the cases grouped by the TVMS tables they share
+    (:func:`~pg_sim_ros.apps.sweep.case.tables_key`; in spec order within a group), a group to one worker, so a
+    worker builds each table set once, whatever the order of the axes. A worker whose group is done takes the next
+    group; when none is left it takes the second half of the largest remaining group (balance over table
+    builds). A case whose values break a rule is a group of its own (it fails on its worker with its error)."""
+
+    def __init__(self, tasks: Sequence[CaseTask], workers: int) -> None:
+        groups: dict[str, deque[CaseTask]] = {}
+        for task in tasks:
+            try:
+                key = tables_key(task)
+            except Exception:  # noqa: BLE001 - the case fails in its worker, with its error in the manifest
+                key = f"case {task.case_id}"
+            groups.setdefault(key, deque()).append(task)
+        self._waiting = deque(groups.values())
+        self._current: list[deque[CaseTask]] = [deque() for _ in range(workers)]
+        self._retired: set[int] = set()
+
+    def next_for(self, worker: int) -> CaseTask | None:
+        """The next case of ``worker`` (None: nothing left for it)."""
+        if worker in self._retired:
+            return None
+        if not self._current[worker]:
+            if self._waiting:
+                self._current[worker] = self._waiting.popleft()
+            else:
+                largest = max(self._current, key=len)
+                if len(largest) < 2:   # one case left at most: its own worker runs it
+                    return None
+                half = deque(largest.pop() for _ in range(len(largest) // 2))
+                half.reverse()
+                self._current[worker] = half
+        return self._current[worker].popleft()
+
+    def retire(self, worker: int, task: CaseTask) -> None:
+        """``worker`` has died before ``task``: give that case and the rest of its group to the other workers."""
+        self._retired.add(worker)
+        self._current[worker].appendleft(task)
+        self._waiting.appendleft(self._current[worker])
+        self._current[worker] = deque()
+
+    def unassigned(self) -> list[CaseTask]:
+        """The cases no worker has taken."""
+        return [task for group in (*self._waiting, *self._current) for task in group]
 
 
 def _dask_results(tasks: Sequence[CaseTask], scheduler: str) -> Iterator[dict[str, Any]]:
