@@ -165,6 +165,12 @@ def find_line(freqs: ArrayLike, amplitude: ArrayLike, theory_hz: float, *, toler
     (100.38, 2.01)
     """
     f, a = _spectrum(freqs, amplitude)
+    return _line_in(f, a, signal.find_peaks(a)[0], theory_hz, tolerance_hz, name, amplitude_correction)
+
+
+def _line_in(f: NDArray[np.float64], a: NDArray[np.float64], peaks: NDArray[np.intp], theory_hz: float,
+             tolerance_hz: float, name: str, amplitude_correction: bool) -> LineMeasurement:
+    """:func:`find_line` in the checked spectrum ``(f, a)`` whose local maxima are ``peaks``."""
     if not theory_hz > 0.0:
         raise ValueError(f"line {name!r}: theory_hz = {theory_hz!r} Hz must be > 0")
     if not tolerance_hz > 0.0:
@@ -175,7 +181,6 @@ def find_line(freqs: ArrayLike, amplitude: ArrayLike, theory_hz: float, *, toler
         raise ValueError(f"line {name!r}: no spectral bin in the band [{low:g}, {high:g}] Hz (spectrum "
                          f"{f[0]:g}..{f[-1]:g} Hz, bins every {f[1] - f[0]:g} Hz); widen tolerance_hz "
                          f"or check theory_hz")
-    peaks, _ = signal.find_peaks(a)
     candidates = peaks[(peaks >= band[0]) & (peaks <= band[-1])]
     if candidates.size:
         k = int(candidates[np.argmax(a[candidates])])
@@ -218,8 +223,9 @@ def measure_lines(freqs: ArrayLike, amplitude: ArrayLike, lines: Mapping[str, fl
     ...                                                             tolerance_hz=1.0)]
     [('f1', 10.0), ('f2', 20.2)]
     """
-    return [find_line(freqs, amplitude, theory, tolerance_hz=tolerance_hz, name=name,
-                      amplitude_correction=amplitude_correction) for name, theory in lines.items()]
+    f, a = _spectrum(freqs, amplitude)
+    peaks = signal.find_peaks(a)[0]  # once for every line
+    return [_line_in(f, a, peaks, theory, tolerance_hz, name, amplitude_correction) for name, theory in lines.items()]
 
 
 def strongest_peaks(freqs: ArrayLike, amplitude: ArrayLike, count: int = 10, *, min_hz: float = 0.0,

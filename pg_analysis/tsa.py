@@ -46,7 +46,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy import signal
 from scipy.interpolate import CubicSpline
-from scipy.linalg import solve_banded
+from scipy.linalg import LinAlgError
+from scipy.linalg.lapack import dgtsv
 
 from .kinematics import PlanetaryKinematics
 
@@ -134,7 +135,7 @@ def _upsampling_taps() -> NDArray[np.float64]:
 def _spline_at(knots: NDArray[np.float64], y: NDArray[np.float64], at: NDArray[np.float64]) -> NDArray[np.float64]:
     """The not-a-knot cubic spline through ``(knots, y)`` (``knots`` increasing) at ``at``: the arithmetic of
     :class:`scipy.interpolate.CubicSpline` (the same tridiagonal system for the knot slopes, solved by the same
-    LAPACK routine, and the same power-form evaluation, so the same numbers), without its input checks and
+    LAPACK routine, ``?gtsv``, and the same power-form evaluation, so the same numbers), without its input checks and
     with the polynomial coefficients of only the intervals ``at`` falls in (outside the knots, the end
     intervals' polynomials, as ``CubicSpline`` extrapolates). Fewer than four knots: ``CubicSpline`` itself."""
     n = knots.size
@@ -142,19 +143,22 @@ def _spline_at(knots: NDArray[np.float64], y: NDArray[np.float64], at: NDArray[n
         return np.asarray(CubicSpline(knots, y)(at), dtype=float)
     dx = np.diff(knots)
     slope = np.diff(y) / dx
-    banded = np.zeros((3, n))  # upper, main and lower diagonal
+    lower, diagonal, upper = np.empty(n - 1), np.empty(n), np.empty(n - 1)
     rhs = np.empty((n, 1))
-    banded[1, 1:-1] = 2 * (dx[:-1] + dx[1:])
-    banded[0, 2:] = dx[:-1]
-    banded[-1, :-2] = dx[1:]
+    diagonal[1:-1] = 2 * (dx[:-1] + dx[1:])
+    upper[1:] = dx[:-1]
+    lower[:-1] = dx[1:]
     rhs[1:-1, 0] = 3 * (dx[1:] * slope[:-1] + dx[:-1] * slope[1:])
     d = knots[2] - knots[0]  # not-a-knot at the start: the third derivative continuous at knots[1]
-    banded[1, 0], banded[0, 1] = dx[1], d
+    diagonal[0], upper[0] = dx[1], d
     rhs[0, 0] = ((dx[0] + 2 * d) * dx[1] * slope[0] + dx[0] ** 2 * slope[1]) / d
     d = knots[-1] - knots[-3]  # and at the end
-    banded[1, -1], banded[-1, -2] = dx[-2], d
+    diagonal[-1], lower[-1] = dx[-2], d
     rhs[-1, 0] = (dx[-1] ** 2 * slope[-2] + (2 * d + dx[-1]) * dx[-2] * slope[-1]) / d
-    slopes = solve_banded((1, 1), banded, rhs, overwrite_ab=True, overwrite_b=True, check_finite=False)[:, 0]
+    *_, solution, info = dgtsv(lower, diagonal, upper, rhs, 1, 1, 1, 1)  # solve_banded's LAPACK call
+    if info > 0:
+        raise LinAlgError(f"the spline's slope system is singular (pivot {info} is zero)")
+    slopes = solution[:, 0]
     i = np.clip(np.searchsorted(knots, at, side="right") - 1, 0, n - 2)
     h, s0 = dx[i], slopes[i]
     cubic = (s0 + slopes[i + 1] - 2 * slope[i]) / h  # CubicHermiteSpline's coefficients of interval i

@@ -148,3 +148,19 @@ def test_window_indicators_with_the_masks_of_other_arguments_in_between(record) 
 
     residual, difference = _removed_bins(setup.samples_per_rev, float(setup.samples_per_rev), 27.0, 1.0, 1, None, 2)
     assert difference is not None and not residual.flags.writeable and not difference.flags.writeable
+
+
+def test_measure_lines_equals_find_line_per_line() -> None:
+    """measure_lines checks the spectrum and finds its local maxima once for all lines: the same measurements as
+    find_line line by line (a band with a peak, one without, one at the edge)."""
+    from pg_analysis.lines import find_line, measure_lines
+    from pg_analysis.spectra import amplitude_spectrum
+
+    t = np.arange(4096) / FS
+    rng = np.random.default_rng(2)
+    f, a = amplitude_spectrum(np.cos(2 * np.pi * 510.3 * t) + 0.2 * np.cos(2 * np.pi * 1210.0 * t)
+                              + rng.normal(0.0, 0.01, t.size), FS)
+    lines = {"mesh": 510.0, "second": 1212.0, "low": 3.0, "top": 6390.0}
+    expected = [find_line(f, a, hz, tolerance_hz=5.0, name=name, amplitude_correction=True)
+                for name, hz in lines.items()]
+    assert measure_lines(f, a, lines, tolerance_hz=5.0, amplitude_correction=True) == expected
