@@ -17,7 +17,9 @@ speed uses the transition maps of the rotation grid).
      the transition tables belong to each case's speed, the TVMS tables to its pit and load).
   3. A sweep of the 16 cases with ``--workers`` (2) local worker processes: aggregate throughput (recorded s per
      wall s) including the workers' start-up (imports, kernel loading), and in steady state: the 12 cases more
-     than a sweep of the four fault.r = 0.05 cases, over the wall time more (the start-up cancels).
+     than a sweep of the four fault.r = 0.05 cases, over the wall time more (the start-up cancels); and from the
+     cases' own times in the workers (workers x duration over the median case), which a disturbed small sweep
+     cannot distort.
 
 Every timing is the best of ``--repeats`` (3): the machine may be shared, and the best run is the one least
 disturbed, for the single case and the sweeps alike. With the wall times the CPU seconds (the single case's in
@@ -110,17 +112,18 @@ def simulate_path(spec: SweepSpec, out: Path) -> float:
     return time.perf_counter() - started
 
 
-def best_sweep(spec: SweepSpec, out: Path, workers: int, repeats: int) -> tuple[SweepResult, float, int]:
+def best_sweep(spec: SweepSpec, out: Path, workers: int, repeats: int) -> tuple[SweepResult, float, int, float]:
     """The fastest of ``repeats`` sweeps of ``spec`` (each into a new folder): its result, CPU s (client and
-    workers) and the number of its cases that built TVMS tables."""
+    workers), the number of its cases that built TVMS tables and the median wall time of a case in a worker."""
     runs = []
     for i in range(repeats):
         cpu = time.process_time() + children_cpu()
         result = run_sweep(spec, out / str(i), workers=workers)
         rows = json.loads((out / str(i) / "manifest.json").read_text())["cases"]
         runs.append((result, time.process_time() + children_cpu() - cpu,
-                     sum(row["timing"]["model_s"] > 0.03 for row in rows)))
-    failed = sum(r.failed for r, _, _ in runs)
+                     sum(row["timing"]["model_s"] > 0.03 for row in rows),
+                     statistics.median(row["timing"]["total_s"] for row in rows)))
+    failed = sum(run[0].failed for run in runs)
     if failed:
         raise RuntimeError(f"{failed} cases of the sweeps failed")
     return min(runs, key=lambda run: run[0].wall_s)
@@ -168,14 +171,15 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
                                              for i in range(args.repeats)), key=lambda run: run[0])
         simulate_wall = min(simulate_path(spec, root / f"simulate{i}") for i in range(args.repeats))
         steps = breakdown(rows, integration_alone(spec))
-        small, _, _ = best_sweep(sweep_spec(args.duration, args.settle, RADII[:1]), root / "small", args.workers,
+        small, *_ = best_sweep(sweep_spec(args.duration, args.settle, RADII[:1]), root / "small", args.workers,
                                  args.repeats)
-        result, sweep_cpu, builds = best_sweep(spec, root / "sweep", args.workers, args.repeats)
+        result, sweep_cpu, builds, case_wall = best_sweep(spec, root / "sweep", args.workers, args.repeats)
     return {"code": sys.path[0], "cases": len(spec.cases()), "single_cases": len(rows), "single_wall": single_wall,
             "single_cpu": single_cpu, "simulate_wall": simulate_wall, "steps": steps,
             "small": {"cases": small.cases, "simulated_s": small.simulated_s, "wall_s": small.wall_s},
             "sweep": {"simulated_s": result.simulated_s, "wall_s": result.wall_s, "cpu_s": sweep_cpu,
-                      "table_builds": builds},
+                      "table_builds": builds, "case_wall_s": case_wall},
+            "workers": args.workers,
             "load": [load_before, os.getloadavg()[0]]}
 
 
@@ -188,7 +192,8 @@ def derived(m: dict[str, Any], duration: float) -> dict[str, float]:
             "simulate_rtf": m["single_cases"] * duration / m["simulate_wall"],
             "aggregate": sweep["simulated_s"] / sweep["wall_s"], "steady": steady,
             "startup": sweep["wall_s"] - sweep["simulated_s"] / steady,
-            "sweep_cpu_per_case": sweep["cpu_s"] / m["cases"]}
+            "sweep_cpu_per_case": sweep["cpu_s"] / m["cases"],
+            "steady_cases": m["workers"] * duration / sweep["case_wall_s"]}
 
 
 def report(m: dict[str, Any], args: argparse.Namespace) -> None:
@@ -209,6 +214,9 @@ def report(m: dict[str, Any], args: argparse.Namespace) -> None:
         (f"sweep, {args.workers} workers, steady state (sim. s / s)", f"{d['steady']:.2f}",
          f"{cases - small['cases']} cases more than {small['cases']} cases ({small['wall_s']:.2f} s) take "
          f"{sweep['wall_s'] - small['wall_s']:.2f} s more; start-up about {d['startup']:.1f} s"),
+        ("the same from the cases' own times (sim. s / s)", f"{d['steady_cases']:.2f}",
+         f"{args.workers} workers x {args.duration:g} s / the median case in a worker, {sweep['case_wall_s']:.3f} s "
+         "(robust to a disturbed small sweep)"),
         ("ratio sweep / single case, steady state", f"{d['steady'] / d['single_rtf']:.2f}x",
          f"with start-up {d['aggregate'] / d['single_rtf']:.2f}x; vs the pgsim simulate path "
          f"{d['steady'] / d['simulate_rtf']:.2f}x"),
@@ -246,6 +254,7 @@ def compare(old: dict[str, Any], new: dict[str, Any], duration: float) -> None:
             ("sweep: CPU s per case (client + workers)", a["sweep_cpu_per_case"], b["sweep_cpu_per_case"]),
             ("sweep: TVMS table builds", old["sweep"]["table_builds"], new["sweep"]["table_builds"]),
             ("sweep steady state: recorded s per wall s", a["steady"], b["steady"]),
+            ("  from the cases' own times", a["steady_cases"], b["steady_cases"]),
             ("sweep start-up (s)", a["startup"], b["startup"])]
     print(f"{'baseline ' + old['code'] + ' -> ' + new['code']:60s} {'baseline':>9s} {'this':>9s} {'ratio':>7s}")
     for name, x, y in rows:

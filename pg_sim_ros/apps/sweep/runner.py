@@ -310,8 +310,8 @@ def _local_results(tasks: Sequence[CaseTask], workers: int,
                 done, _ = wait(running, return_when=FIRST_COMPLETED)
                 for future in done:
                     worker, task = running.pop(future)
+                    submit(worker)   # before the row is handed on: the worker runs while the manifest is written
                     yield _row(future, task)
-                    submit(worker)
             for task in dispatch.unassigned():  # every worker died
                 yield failed_row(task, "worker failed: every worker process of the sweep died")
         finally:
