@@ -236,6 +236,20 @@ def test_no_module_over_600_lines() -> None:
     assert not long, f"modules over {MAX_MODULE_LINES} lines (split them by job): {long}"
 
 
+
+def test_the_repository_tracks_no_environment_and_no_link_out_of_it() -> None:
+    """A fresh clone holds sources only: no virtual environment, build output or cache, and no symbolic link
+    (git stores one as its target path, which on another machine points nowhere or at someone else's files)."""
+    if not (ROOT / ".git").exists() or shutil.which("git") is None:
+        pytest.skip("not a git checkout")
+    listed = subprocess.run(["git", "ls-files", "-s"], cwd=ROOT, capture_output=True, text=True, check=True).stdout
+    entries = [line.split(maxsplit=3) for line in listed.splitlines()]
+    links = [path for mode, _, _, path in entries if mode == "120000"]
+    assert not links, f"symbolic links tracked (remove them with git rm --cached): {links}"
+    generated = (".venv", "venv", "build", "install", "log", "__pycache__", ".pytest_cache")
+    tracked = [path for *_, path in entries if set(Path(path).parts) & set(generated)]
+    assert not tracked, f"generated files tracked: {tracked[:10]}"
+
 # --- colcon build and the ros2 run lookup -----------------------------------------------------------------
 
 def _colcon() -> Path:
