@@ -38,6 +38,26 @@ def test_resampling_kernel_meets_its_band_edges(ratio: float, attenuation: float
     assert 20 * np.log10(stopband.max()) <= -attenuation + 0.5   # 0.5 dB: freqz's grid against the design's
 
 
+def test_kaiser_window_and_its_slope_agree_with_scipy_bessel_functions() -> None:
+    """The kernel's window ``I0(x) / I0(beta)`` and its exact slope (through ``I1(x) / x``, the module's own
+    series) against scipy.special's Bessel functions and against a central difference of the kernel."""
+    from scipy import special
+
+    from pg_sim_ros.simulation.resampler import _i1_over_x, _kaiser_sinc
+
+    x = np.linspace(0.0, 50.0, 5001)
+    reference = np.where(x > 0.0, special.i1(x) / np.where(x > 0.0, x, 1.0), 0.5)
+    np.testing.assert_allclose(_i1_over_x(x), reference, rtol=1e-14, atol=0.0)
+    half, beta = 6.5, 12.3
+    u = np.linspace(-half + 1e-3, half - 1e-3, 1201)
+    value, slope = _kaiser_sinc(u, half, beta)
+    argument = beta * np.sqrt(1.0 - (u / half) ** 2)
+    np.testing.assert_allclose(value, np.sinc(u) * special.i0(argument) / special.i0(beta), rtol=1e-13, atol=1e-16)
+    step = 1e-6
+    central = (_kaiser_sinc(u + step, half, beta)[0] - _kaiser_sinc(u - step, half, beta)[0]) / (2 * step)
+    np.testing.assert_allclose(slope, central, rtol=0.0, atol=1e-8)
+
+
 def test_farrow_weights_agree_with_the_kernel() -> None:
     """The polynomial weights of uniform points (the resampler's fast path) against the kernel itself."""
     kernel = ResamplingKernel.design(FS)

@@ -57,3 +57,19 @@ def test_paper_pit_geometry():
     assert pit.depth == pytest.approx(0.64 * thickness, rel=1e-12)   # delta = depth / tooth thickness
     assert pit.depth < thickness
     assert cavity_footprint(geometry, resolve_config("paper-healthy")) is None
+
+
+@pytest.mark.parametrize("member", ["sun", "planet", "ring"])
+def test_flank_radius_inverts_the_centre_line_distance_as_brent_does(member):
+    """The bisection of :func:`flank_radius_at` against scipy's Brent root (an independent method) across the
+    whole flank, external and internal teeth, and the round trip y(r(y)) = y."""
+    from scipy.optimize import brentq
+
+    gear = PlanetaryGeometry.from_values(resolve_config("paper")).gear(member)
+    lo, hi = (gear.tip_radius, gear.root_radius) if gear.internal else (gear.base_radius, gear.tip_radius)
+    ends = sorted(float(gear.centre_line_distance(r)) for r in (lo, hi))
+    for y in np.linspace(*ends, 23)[1:-1]:
+        radius = flank_radius_at(gear, y)
+        brent = brentq(lambda r: float(gear.centre_line_distance(r)) - y, lo, hi, xtol=1e-15)
+        assert radius == pytest.approx(brent, abs=4e-16)
+        assert float(gear.centre_line_distance(radius)) == pytest.approx(y, abs=1e-15)

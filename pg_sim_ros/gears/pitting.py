@@ -133,12 +133,20 @@ def flank_radius_at(gear: Gear, y: float) -> float:
     """Radius of the flank point of ``gear`` whose section lies at distance ``y`` on the centre line (m).
 
     Solves y = r cos(polar half angle(r)) on the involute (r between the base and tip circles of an external
-    tooth, between the tip and root circles of an internal one).
+    tooth, between the tip and root circles of an internal one) by bisection to the last bit of ``r``: the
+    distance is monotonic in ``r`` there, and the configuration's checks run this at every start-up, where
+    importing ``scipy.optimize`` would cost more than half a second.
     """
-    from scipy.optimize import brentq   # here, not at import: the configuration schema imports this module
-
     lo, hi = (gear.tip_radius, gear.root_radius) if gear.internal else (gear.base_radius, gear.tip_radius)
-    return float(brentq(lambda r: float(gear.centre_line_distance(r)) - y, lo, hi, xtol=1e-15))
+    rising = float(gear.centre_line_distance(hi)) > float(gear.centre_line_distance(lo))
+    while True:
+        middle = 0.5 * (lo + hi)
+        if not lo < middle < hi:
+            return middle
+        if (float(gear.centre_line_distance(middle)) < y) == rising:
+            lo = middle
+        else:
+            hi = middle
 
 
 def cavity_footprint(geometry: PlanetaryGeometry, values: Mapping[str, Any], slot: str = "fault") -> Pit | None:

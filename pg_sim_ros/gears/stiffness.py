@@ -43,7 +43,6 @@ from dataclasses import dataclass, replace
 from typing import Any, Literal
 
 import numpy as np
-from scipy.optimize import brentq
 from numpy.typing import ArrayLike, NDArray
 
 from ..errors import ModelError
@@ -407,6 +406,8 @@ class MeshModel:
     def _damage_edges(self, fault: ToothFault) -> list[float]:
         """Rotations at which the contact section on the tooth of ``fault`` crosses its damage's contact edges
         (rad), in every one of its periods within the model's."""
+        from scipy.optimize import brentq   # here, not at import: scipy.optimize costs 0.6 s of every start-up
+
         g = self.geometry
         edges = []
         for mesh, n, k, start, end in self.faulty_engagements(fault):

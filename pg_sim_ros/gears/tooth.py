@@ -37,8 +37,6 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import quad
-from scipy.optimize import brentq
 
 from .geometry import Gear
 if TYPE_CHECKING:
@@ -107,6 +105,8 @@ class _Beam:
         f_lo, f_hi = f(lo), f(hi)
         if f_lo * f_hi > 0.0:
             return lo if abs(f_lo) < abs(f_hi) else hi
+        from scipy.optimize import brentq   # here, not at import: scipy.optimize costs 0.6 s of every start-up
+
         return float(brentq(f, lo, hi, xtol=1e-15))
 
 
@@ -137,6 +137,8 @@ def _integrate(beam: _Beam, lower: NDArray[np.float64], upper: NDArray[np.float6
                ) -> NDArray[np.float64]:
     """Integrate the three densities from ``lower`` to ``upper`` (per point); returns shape (3, P)."""
     if method == "quad":
+        from scipy.integrate import quad   # here, not at import: scipy.integrate costs 0.6 s of every start-up
+
         out = np.empty((3, lower.size))
         for i in range(lower.size):
             margin = 1e-12 * (upper[i] - lower[i])

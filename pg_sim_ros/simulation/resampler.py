@@ -42,7 +42,6 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 from numpy.typing import NDArray
-from scipy import special
 
 __all__ = ["PASS_EDGE", "STOP_EDGE", "ResamplingKernel", "interpolate_cubic", "resample"]
 
@@ -319,12 +318,28 @@ def interpolate_cubic(times, values, at, out):  # type: ignore[no-untyped-def]
                 out[k, c] += weight * values[a, c]
 
 
+def _i1_over_x(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``I1(x) / x`` (modified Bessel function of the first kind, order 1, over its argument) for ``0 <= x <= 50``
+    by its power series ``sum_k (x^2 / 4)^k / (2 k! (k + 1)!)`` (Abramowitz & Stegun 9.6.10): positive terms, so
+    no cancellation, and finite at 0 (1/2). Here rather than ``scipy.special.i1``: importing scipy.special costs
+    0.13 s of every start-up, and the kernel needs only this."""
+    quarter = 0.25 * np.asarray(x, dtype=float) ** 2
+    term = np.full_like(quarter, 0.5)
+    total = term.copy()
+    for k in range(1, 200):
+        term = term * quarter / (k * (k + 1))
+        total += term
+        if np.all(term <= 1e-17 * total):
+            break
+    return total
+
+
 def _kaiser_sinc(u: NDArray[np.float64], half: float, beta: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``K(u)`` of the module notes and its exact slope ``dK/du``, for ``|u| <= half``."""
     x = beta * np.sqrt(np.clip(1.0 - (u / half) ** 2, 0.0, 1.0))
-    window = special.i0(x) / special.i0(beta)
-    i1_over_x = np.where(x > 1e-8, special.i1(x) / np.where(x > 1e-8, x, 1.0), 0.5)   # I1(x) / x -> 1/2
-    window_slope = -beta ** 2 * u / half ** 2 * i1_over_x / special.i0(beta)
+    i0_beta = np.i0(beta)
+    window = np.i0(x) / i0_beta
+    window_slope = -beta ** 2 * u / half ** 2 * _i1_over_x(x) / i0_beta
     sinc = np.sinc(u)
     sinc_slope = np.where(u != 0.0, (np.cos(np.pi * u) - sinc) / np.where(u != 0.0, u, 1.0), 0.0)
     return sinc * window, sinc_slope * window + sinc * window_slope
