@@ -104,6 +104,20 @@ def test_cache_off_writes_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatc
     assert not any(tmp_path.rglob("*.npz"))
 
 
+def test_a_failed_write_leaves_no_file_and_the_run_goes_on(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A write that fails half way (here: the disk full while the arrays are saved) leaves neither the cache file
+    nor its temporary behind, and the tables are still those computed."""
+    monkeypatch.setenv("PG_SIM_ROS_CACHE", str(tmp_path))
+
+    def disk_full(*args: object, **kwargs: object) -> None:
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(piece_cache.np, "savez", disk_full)
+    _assert_same(mesh_stiffness_tables(resolve_config("paper")), _computed({}))
+    assert (tmp_path / "tvms").is_dir()
+    assert not any((tmp_path / "tvms").iterdir())
+
+
 def test_fingerprint_is_exact() -> None:
     model = MeshModel.from_values(resolve_config("paper"))
     text = piece_cache.fingerprint(model)

@@ -103,9 +103,12 @@ def store_pieces(model: Any, named: dict[str, PiecewiseStiffness]) -> None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(prefix=".tvms-", suffix=".npz", dir=path.parent)
+    except OSError:
+        return
+    try:
         with os.fdopen(handle, "wb") as stream:
             np.savez(stream, **arrays)
         os.replace(temporary, path)
         _prune(path.parent)
     except OSError:
-        return
+        Path(temporary).unlink(missing_ok=True)   # a failed write leaves nothing behind
