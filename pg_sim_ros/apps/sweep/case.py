@@ -13,6 +13,7 @@ worker has.
 from __future__ import annotations
 
 import hashlib
+import importlib
 import os
 import shutil
 import time
@@ -25,14 +26,14 @@ from typing import TYPE_CHECKING, Any, Literal
 
 from ...config import Config
 from ...gears.faults import fault_label, fault_labels
-from ...simulation.profiles import OperatingProfile
 from .spec import json_ready
 
-if TYPE_CHECKING:
+if TYPE_CHECKING:   # the sweep's parent process imports this module without the simulation (numba)
     from ...gears.stiffness import MeshStiffnessTables
+    from ...simulation.profiles import OperatingProfile
 
-__all__ = ["CASES_DIR", "INDICATORS", "PARTIAL_DIR", "CaseTask", "Format", "content_hash", "failed_row",
-           "manifest_indicator", "output_name", "run_case", "tables_key"]
+__all__ = ["CASES_DIR", "INDICATORS", "PARTIAL_DIR", "WORKER_MODULES", "CaseTask", "Format", "content_hash",
+           "failed_row", "manifest_indicator", "output_name", "prepare_worker", "run_case", "tables_key"]
 
 Format = Literal["bag", "npz"]
 CASES_DIR = "cases"
@@ -52,6 +53,10 @@ def manifest_indicator(name: str) -> bool:
     """
     return name in INDICATORS or (name.startswith("planet") and "." in name
                                   and not name.endswith("dominant_mesh_harmonic"))
+#: The modules a case runs on (:func:`_run` imports from them), which this module leaves out so that the sweep's
+#: parent process does without the simulation (numba) and the analysis (scipy).
+WORKER_MODULES = ("pg_sim_ros.dynamics.model", "pg_sim_ros.apps.simulate", "pg_sim_ros.apps.analyze",
+                  "pg_analysis.readers", "pg_analysis.offline")
 _CHUNK = 1 << 20
 #: TVMS table sets a worker keeps for its next cases (:func:`_shared_tables`; the paper preset's: 0.4 MB each).
 _TABLES_KEPT = 8
@@ -165,6 +170,13 @@ def run_case(task: CaseTask) -> dict[str, Any]:
         shutil.rmtree(scratch, ignore_errors=True)
     row.timing["total_s"] = time.perf_counter() - started
     return row.as_dict()
+
+
+def prepare_worker() -> None:
+    """Import :data:`WORKER_MODULES`: a worker started ahead of its first case does it (about 2 s) while the
+    sweep's parent groups the cases (:func:`tables_key`)."""
+    for name in WORKER_MODULES:
+        importlib.import_module(name)
 
 
 def failed_row(task: CaseTask, error: str) -> dict[str, Any]:

@@ -44,8 +44,8 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ...errors import PgSimError
-from .case import (CASES_DIR, PARTIAL_DIR, CaseTask, Format, content_hash, failed_row, output_name, run_case,
-                   tables_key)
+from .case import (CASES_DIR, PARTIAL_DIR, CaseTask, Format, content_hash, failed_row, output_name, prepare_worker,
+                   run_case, tables_key)
 from .spec import SweepSpec, json_ready
 
 __all__ = ["MANIFEST_CSV", "MANIFEST_JSON", "SweepError", "SweepResult", "run_sweep"]
@@ -283,13 +283,16 @@ def _local_results(tasks: Sequence[CaseTask], workers: int,
                    run: Callable[[CaseTask], dict[str, Any]] = run_case) -> Iterator[dict[str, Any]]:
     """Rows of ``tasks`` run by ``run`` on ``workers`` local processes, each fed one case at a time by a
     :class:`_Dispatch` (the cases of one TVMS table set to one worker). A worker that dies fails its case; the
-    cases it would have run go to the others (all fail only when every worker has died)."""
+    cases it would have run go to the others (all fail only when every worker has died). The workers start, and
+    import what a case needs (:func:`~.case.prepare_worker`), while the cases are grouped."""
     context = multiprocessing.get_context("spawn")
-    dispatch = _Dispatch(tasks, workers)
     running: dict[Future[dict[str, Any]], tuple[int, CaseTask]] = {}
     with ExitStack() as stack:
         pools = [stack.enter_context(ProcessPoolExecutor(max_workers=1, mp_context=context,
                                                          initializer=_die_with_parent)) for _ in range(workers)]
+        for pool in pools:   # a failure shows with the worker's first case (BrokenProcessPool, or its error)
+            pool.submit(prepare_worker)
+        dispatch = _Dispatch(tasks, workers)
 
         def submit(worker: int) -> None:
             task = dispatch.next_for(worker)

@@ -49,14 +49,16 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from ...config import SCHEMA, Config, Parameter, read_yaml, resolve_config
 from ...errors import ConfigError
-from ...simulation.profiles import SPEED_KEY, TORQUE_KEY, OperatingProfile, load_profile
 from ..limits import MAX_CASES, MAX_DURATION_S, start_time_ns
+
+if TYPE_CHECKING:   # the simulation (numba) is imported by a spec with a profile only: the sweep's parent needs none
+    from ...simulation.profiles import OperatingProfile
 
 __all__ = ["Case", "Combine", "NOISE_SEED_KEY", "SpecError", "SweepSpec", "json_ready", "load_spec", "parse_spec"]
 
@@ -232,6 +234,8 @@ def _profile(entry: Any, base_dir: str | Path, axes: Mapping[str, Any], base: Co
     says otherwise), checked against the axes and the base."""
     if entry is None:
         return None
+    from ...simulation.profiles import SPEED_KEY, TORQUE_KEY, OperatingProfile, load_profile
+
     if isinstance(entry, str):
         profile = load_profile(Path(base_dir) / entry, duration)
     elif isinstance(entry, Mapping):
