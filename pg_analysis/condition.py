@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .indicators import USABLE_BANDWIDTH, GearSignals, gear_signals, tsa_indicators
+from .indicators import USABLE_BANDWIDTH, GearSignals, check_band, gear_signals_of, tsa_indicators
 from .kinematics import PlanetaryKinematics
 from .tsa import EDGE_SAMPLES, planet_average, samples_per_planet_rev
 
@@ -170,17 +170,23 @@ def window_indicators(x: ArrayLike, t: ArrayLike, carrier_angle: ArrayLike, setu
                              f"a window needs {setup.window_revolutions}, plus up to one more for a housing "
                              f"sensor to see a whole passage (at least {setup.window_s:.3f} s at the nominal "
                              "speed)")
-        history: list[GearSignals] = []
-        reference = None if baseline_residual_variance is None else baseline_residual_variance.get(planet)
+        averages: list[NDArray[np.float64]] = []
         for start, stop in zip(edges[:-1], edges[1:]):
             inside = window_samples(theta, start, stop)
             average = planet_average(x[inside], t[inside], theta[inside], setup.kinematics, setup.samples_per_rev,
                                      sensor_angle=setup.sensor_angle, planet=planet,
                                      span=averaged_span(theta[inside], start, stop))
-            if not average.complete:
+            if average.complete:
+                if not averages:   # the error of the first complete window's gear_signals, at the same point
+                    check_band(average.teeth, setup.max_order, average.samples_per_rev)
+                averages.append(average.signal)
+            else:
                 result.skipped += 1
-                continue
-            signals = gear_signals(average.signal, average.teeth, setup.max_order)
+        if not averages:
+            continue
+        history: list[GearSignals] = []
+        reference = None if baseline_residual_variance is None else baseline_residual_variance.get(planet)
+        for signals in gear_signals_of(np.array(averages), setup.kinematics.planet_teeth, setup.max_order):
             result.values.setdefault(planet, []).append(
                 tsa_indicators(signals, history=history, baseline_residual_variance=reference))
             history.append(signals)

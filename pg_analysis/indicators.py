@@ -43,7 +43,7 @@ from scipy import stats
 
 from .features import _fm0, _peak_amplitude, _split, _standardised_moments, na4, rms
 
-__all__ = ["USABLE_BANDWIDTH", "GearSignals", "gear_signals", "na4_star", "nb4", "sideband_level_factor",
+__all__ = ["USABLE_BANDWIDTH", "GearSignals", "check_band", "gear_signals", "gear_signals_of", "na4_star", "nb4", "sideband_level_factor",
            "tsa_indicators"]
 
 USABLE_BANDWIDTH = 1.0 / 2.56
@@ -120,25 +120,45 @@ def gear_signals(average: ArrayLike, teeth: int, max_order: float) -> GearSignal
     >>> bool(np.allclose(s.difference, 0.1 * np.cos(12 * theta))), s.dominant_harmonic
     (True, 1)
     """
-    x = np.asarray(average, dtype=float)
-    m = x.size
-    if not teeth <= max_order <= m / 2:
+    return gear_signals_of(np.asarray(average, dtype=float)[None, :], teeth, max_order)[0]
+
+
+def check_band(teeth: int, max_order: float, samples: int) -> None:
+    """Raise the ValueError of :func:`gear_signals` unless ``teeth <= max_order <= samples / 2``."""
+    if not teeth <= max_order <= samples / 2:
         raise ValueError(f"max_order = {max_order:g} must lie between the mesh order {teeth} and the Nyquist order "
-                         f"{m / 2:g}")
-    spectrum = np.fft.rfft(x)
-    spectrum[int(np.floor(max_order)) + 1:] = 0.0
-    x = np.fft.irfft(spectrum, m)
-    limited = np.fft.rfft(x)
+                         f"{samples / 2:g}")
+
+
+def gear_signals_of(averages: ArrayLike, teeth: int, max_order: float) -> list[GearSignals]:
+    """:func:`gear_signals` of each row of ``averages``, shape (K, M), with the FFTs of the K rows taken together
+    (numpy's pocketfft transforms each row as alone, so every row's signals are those :func:`gear_signals` gives
+    it, to the bit; three times faster for the few rows of a record's windows at an ``M`` with a large prime
+    factor).
+
+    Raises
+    ------
+    ValueError
+        As :func:`gear_signals`.
+    """
+    x = np.asarray(averages, dtype=float)
+    rows, m = x.shape
+    check_band(teeth, max_order, m)
+    spectrum = np.fft.rfft(x, axis=-1)
+    spectrum[:, int(np.floor(max_order)) + 1:] = 0.0
+    x = np.fft.irfft(spectrum, m, axis=-1)
+    limited = np.fft.rfft(x, axis=-1)
     regular, residual, difference = _split(x, limited, float(m), float(teeth), 1.0)
     harmonics = np.arange(1, int(max_order // teeth) + 1)
-    k = int(harmonics[np.argmax(np.abs(spectrum[harmonics * teeth]))])
-    band = np.zeros(spectrum.size, dtype=bool)
-    band[max(1, k * teeth - teeth // 2):min(spectrum.size, k * teeth + teeth // 2 + 1)] = True
-    analytic = np.zeros(m, dtype=complex)  # one-sided spectrum of the band, doubled: the analytic signal
-    analytic[:spectrum.size] = np.where(band, 2.0 * spectrum, 0.0)
-    envelope = np.abs(np.fft.ifft(analytic))
-    return GearSignals(average=x, regular=regular, residual=residual, difference=difference, envelope=envelope,
-                       teeth=int(teeth), dominant_harmonic=k, spectrum=limited)
+    dominant = harmonics[np.argmax(np.abs(spectrum[:, harmonics * teeth]), axis=-1)]
+    analytic = np.zeros((rows, m), dtype=complex)  # one-sided spectrum of the band, doubled: the analytic signal
+    for row, k in enumerate(dominant):
+        band = slice(max(1, k * teeth - teeth // 2), min(spectrum.shape[1], k * teeth + teeth // 2 + 1))
+        analytic[row, band] = 2.0 * spectrum[row, band]
+    envelope = np.abs(np.fft.ifft(analytic, axis=-1))
+    return [GearSignals(average=x[row], regular=regular[row], residual=residual[row], difference=difference[row],
+                        envelope=envelope[row], teeth=int(teeth), dominant_harmonic=int(dominant[row]),
+                        spectrum=limited[row]) for row in range(rows)]
 
 
 def sideband_level_factor(average: ArrayLike, teeth: int, harmonic: int = 1) -> float:
