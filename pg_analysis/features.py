@@ -33,7 +33,6 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import stats
 
 __all__ = ["ISO_BAND_HZ", "crest_factor", "energy_ratio", "fm0", "fm4", "indicators", "kurtosis", "m6a", "m8a", "na4",
            "peak", "regular_and_difference", "rms", "sideband_energy_ratio", "velocity_rms"]
@@ -153,6 +152,8 @@ def na4(residuals: Sequence[ArrayLike]) -> NDArray[np.float64]:
     >>> na4([[1.0, -1.0], [2.0, -2.0]]).tolist()  # 16 / ((1 + 4) / 2)^2
     [1.0, 2.56]
     """
+    from scipy import stats   # here: scipy.stats takes about 1 s to import
+
     m4 = np.array([stats.moment(np.asarray(r, dtype=float), 4) for r in residuals])
     m2 = np.array([stats.moment(np.asarray(r, dtype=float), 2) for r in residuals])
     running_variance = np.cumsum(m2) / np.arange(1, len(m2) + 1)

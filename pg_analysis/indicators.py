@@ -39,7 +39,6 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import stats
 
 from .features import _fm0, _peak_amplitude, _split, _standardised_moments, na4, rms
 
@@ -198,6 +197,8 @@ def na4_star(residual: ArrayLike, baseline_variance: float) -> float:
     >>> na4_star([2.0, -2.0], 1.0)  # m4 = 16 over a baseline variance of 1
     16.0
     """
+    from scipy import stats   # here: scipy.stats takes about 1 s to import
+
     return float(stats.moment(np.asarray(residual, dtype=float), 4)) / float(baseline_variance) ** 2
 
 

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
 __all__ = ["LineMeasurement", "find_line", "measure_lines", "strongest_peaks"]
 
@@ -165,6 +164,8 @@ def find_line(freqs: ArrayLike, amplitude: ArrayLike, theory_hz: float, *, toler
     (100.38, 2.01)
     """
     f, a = _spectrum(freqs, amplitude)
+    from scipy import signal
+
     return _line_in(f, a, signal.find_peaks(a)[0], theory_hz, tolerance_hz, name, amplitude_correction)
 
 
@@ -224,6 +225,8 @@ def measure_lines(freqs: ArrayLike, amplitude: ArrayLike, lines: Mapping[str, fl
     [('f1', 10.0), ('f2', 20.2)]
     """
     f, a = _spectrum(freqs, amplitude)
+    from scipy import signal
+
     peaks = signal.find_peaks(a)[0]  # once for every line
     return [_line_in(f, a, peaks, theory, tolerance_hz, name, amplitude_correction) for name, theory in lines.items()]
 
@@ -259,6 +262,8 @@ def strongest_peaks(freqs: ArrayLike, amplitude: ArrayLike, count: int = 10, *, 
     if count < 0:
         raise ValueError(f"count = {count!r} must be >= 0")
     f, a = _spectrum(freqs, amplitude)
+    from scipy import signal
+
     peaks, _ = signal.find_peaks(a, distance=min_separation_bins)
     peaks = peaks[f[peaks] >= min_hz]
     strongest = peaks[np.argsort(-a[peaks], kind="stable")][:count]

@@ -125,8 +125,16 @@ class GearboxMonitor:
         """Whether a first spectrum exists."""
         return self.spectrum.segments > 0
 
-    def report(self, channel: int = 0) -> ChannelReport:
+    def report(self, channel: int = 0, *, lines: bool = True) -> ChannelReport:
         """The analysis of ``channel`` (0-based) from the latest spectrum and window.
+
+        Parameters
+        ----------
+        channel : int
+            Channel (0-based).
+        lines : bool
+            Measure the characteristic lines and the strongest sidebands; False: the indicators and the level
+            alone (which do not depend on them), ``lines`` and ``sidebands`` empty.
 
         Raises
         ------
@@ -138,14 +146,14 @@ class GearboxMonitor:
         freqs, amplitude = self.spectrum.freqs, self.spectrum.amplitude[:, channel]
         x = self._latest[-self._filled:, channel]
         indicators = {"rms": rms(x), "peak": peak(x), "crest_factor": crest_factor(x), "kurtosis": kurtosis(x)}
-        lines: list[LineMeasurement] = []
+        measured: list[LineMeasurement] = []
         sidebands: list[tuple[float, float]] = []
         level: Level = "OK"
         kin = self.kinematics
-        if kin is not None:
+        if kin is not None and lines:
             nyquist = 0.5 * self.fs
             theory = {k: v for k, v in kin.characteristic_lines().items() if 0.0 < v < nyquist}
-            lines = measure_lines(freqs, amplitude, theory, tolerance_hz=self.tolerance_bins * freqs[1])
+            measured = measure_lines(freqs, amplitude, theory, tolerance_hz=self.tolerance_bins * freqs[1])
         if isinstance(kin, PlanetaryKinematics):
             spacing = kin.planet_fault_hz
             harmonics = np.arange(1, int((0.5 * self.fs - 7 * spacing) // kin.mesh_hz) + 1)
@@ -158,10 +166,11 @@ class GearboxMonitor:
                 ratio = sideband_energy_ratio(freqs, np.maximum(amplitude - floor, 0.0), centre, spacing, count=6)
                 indicators["planet_fault_ratio"] = float(ratio)
                 indicators["dominant_mesh_harmonic"] = float(k)
-                outside = (np.abs(freqs - centre) > 6.5 * spacing) | (np.abs(freqs - centre) < 0.5 * spacing)
-                sidebands = strongest_peaks(freqs, np.where(outside, 0.0, amplitude), 3)
+                if lines:
+                    outside = (np.abs(freqs - centre) > 6.5 * spacing) | (np.abs(freqs - centre) < 0.5 * spacing)
+                    sidebands = strongest_peaks(freqs, np.where(outside, 0.0, amplitude), 3)
                 warn, error = self.thresholds
                 # an undefined ratio (a silent or constant channel: 0 / 0) is never OK
                 level = "ERROR" if ratio >= error else "WARN" if ratio >= warn or not np.isfinite(ratio) else "OK"
-        return ChannelReport(freqs=freqs, amplitude=amplitude, lines=lines, indicators=indicators,
+        return ChannelReport(freqs=freqs, amplitude=amplitude, lines=measured, indicators=indicators,
                              sidebands=sidebands, level=level)

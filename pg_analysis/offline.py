@@ -30,23 +30,22 @@ listed under ``undefined`` (:func:`finite_document`), never as NaN.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .baseline import Baseline, threshold_level, z_level
-from .cepstrum import characteristic_periods, rahmonic_readout
 from .condition import WindowIndicators, channel_planets, window_indicators
-from .envelope import BandChoice, envelope_spectrum, select_band
 from .features import indicators
 from .kinematics import ParallelPairKinematics, PlanetaryKinematics
-from .lines import strongest_peaks
 from .monitor import ChannelReport, GearboxMonitor
 from .readers import AccelRecord
 from .signal_check import MAX_ABS_SAMPLE, MIN_SIGNAL_STD, signal_problem
-from .spectra import amplitude_spectrum
 from .speed import carrier_angle_at, estimate_mesh_hz, nominal_carrier_angle, pulse_angle_at
+
+if TYPE_CHECKING:  # the envelope, cepstrum and peak search import scipy.signal (about 1 s): where they are used
+    from .envelope import BandChoice
 
 __all__ = ["MAX_ABS_SAMPLE", "MIN_SIGNAL_STD", "NO_BASELINE", "Analysis", "CarrierTrack", "analyse",
            "channel_indicators", "finite_document", "signal_channel", "signal_problem"]
@@ -118,6 +117,8 @@ class Analysis:
 
     def as_json(self) -> dict[str, Any]:
         """The ``analysis.json`` document (SI units: Hz, s, the stream's amplitude unit)."""
+        from .lines import strongest_peaks
+
         def peaks(freqs: NDArray[np.float64], amplitude: NDArray[np.float64]) -> list[dict[str, float]]:
             return [{"hz": float(f), "amplitude": float(a)} for f, a in strongest_peaks(freqs, amplitude, 10)]
 
@@ -191,6 +192,10 @@ def analyse(record: AccelRecord, channel: str | None = None, *,
         For an unknown channel name, a channel without a signal (:func:`signal_channel`), non-finite sample
         times, a record too short for a spectrum (fewer than 256 samples), or a baseline of another channel.
     """
+    from .cepstrum import characteristic_periods, rahmonic_readout
+    from .envelope import envelope_spectrum, select_band
+    from .spectra import amplitude_spectrum
+
     name = channel if channel is not None else record.names[0]
     x = _checked_channel(record, name)
     if baseline is not None and baseline.channel != name:
@@ -201,7 +206,7 @@ def analyse(record: AccelRecord, channel: str | None = None, *,
     env_freqs, env_amplitude = envelope_spectrum(x, fs, band)
     cepstrum = rahmonic_readout(x, fs, characteristic_periods(kinematics)) if kinematics is not None else None
     gear = _GearIndicators.of(x, record.t, fs, name, kinematics, carrier, housing_angles_deg, window_revolutions,
-                              baseline)
+                              baseline, lines=True)
     alarm = None
     if gear.tsa is not None:
         alarm = _alarm(gear.values, gear.tsa, baseline, thresholds, z_limits)
@@ -229,7 +234,7 @@ def channel_indicators(record: AccelRecord, channel: str, *,
     """
     x = _checked_channel(record, channel)
     return _GearIndicators.of(x, record.t, record.fs, channel, kinematics, carrier, housing_angles_deg,
-                              window_revolutions, None).values
+                              window_revolutions, None, lines=False).values
 
 
 def _checked_channel(record: AccelRecord, name: str) -> NDArray[np.float64]:
@@ -257,7 +262,9 @@ class _GearIndicators:
     def of(cls, x: NDArray[np.float64], t: NDArray[np.float64], fs: float, name: str,
            kinematics: PlanetaryKinematics | ParallelPairKinematics | None,
            carrier: CarrierTrack | Literal["kinematics", "tachless"], housing_angles_deg: tuple[float, ...] | None,
-           window_revolutions: int, baseline: Baseline | None) -> _GearIndicators:
+           window_revolutions: int, baseline: Baseline | None, *, lines: bool) -> _GearIndicators:
+        """The indicators, with the monitor's line measurements when ``lines`` (:func:`analyse`; the indicators do
+        not depend on them)."""
         values = {k: float(v) for k, v in indicators(x, fs).items()}
         report = None
         if kinematics is not None:
@@ -266,7 +273,7 @@ class _GearIndicators:
                                      averages=max(1, 2 * x.size // nperseg))
             with np.errstate(divide="ignore", invalid="ignore"):  # undefined results are flagged, not warned about
                 monitor.update(x[:, None])
-                report = monitor.report(0)
+                report = monitor.report(0, lines=lines)
             values.update({k: v for k, v in report.indicators.items() if k not in values})
         if not (isinstance(kinematics, PlanetaryKinematics) and kinematics.fixed == "ring"):
             return cls(values=values, report=report, tsa=None, source="", tsa_problem="")

@@ -33,9 +33,8 @@ from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
 
-__all__ = ["RollingSpectrum", "SpectrumInfo", "amplitude_spectrum", "psd", "window_info"]
+__all__ = ["RollingSpectrum", "SpectrumInfo", "amplitude_spectrum", "periodic_window", "psd", "window_info"]
 
 Detrend = Literal["constant", "linear", False]
 Average = Literal["exponential", "linear", "none", "peak"]
@@ -115,11 +114,31 @@ def window_info(window: str, n: int, fs: float, *, averages: int = 1, overlap: f
     >>> info.resolution_hz, info.enbw_bins, info.coherent_gain
     (1.0, 1.5, 0.5)
     """
-    w = signal.get_window(window, n, fftbins=True)
+    w = periodic_window(window, n)
     s1 = float(np.sum(w))
     s2 = float(np.sum(w * w))
     return SpectrumInfo(window=window, nperseg=n, fs=float(fs), resolution_hz=fs / n, enbw_hz=fs * s2 / s1**2,
                         coherent_gain=s1 / n, averages=averages, overlap=overlap)
+
+
+def periodic_window(window: str, n: int) -> NDArray[np.float64]:
+    """``scipy.signal.get_window(window, n, fftbins=True)``: the periodic window of ``n`` samples. The Hann window
+    (the default of every spectrum here) is computed by scipy's own arithmetic (its ``general_cosine`` with
+    ``a = (0.5, 0.5)`` over ``n + 1`` points, the last dropped), so to the bit the same, without importing
+    scipy.signal (about 1 s of a sweep worker's start); any other name is scipy's.
+
+    >>> periodic_window("hann", 4).tolist()
+    [0.0, 0.5, 1.0, 0.5]
+    """
+    if window != "hann" or n <= 1:
+        from scipy import signal
+
+        return np.asarray(signal.get_window(window, n, fftbins=True), dtype=np.float64)
+    fac = np.linspace(-np.pi, np.pi, n + 1, dtype=np.float64)
+    w = np.zeros(n + 1, dtype=np.float64)
+    for k, a in enumerate(np.asarray([0.5, 0.5], dtype=np.float64)):
+        w += a * np.cos(k * fac)
+    return w[:-1]
 
 
 def _line_scale(n: int, s1: float) -> NDArray[np.float64]:
@@ -191,8 +210,10 @@ def amplitude_spectrum(x: ArrayLike, fs: float, *, window: str = "hann", axis: i
     x = np.asarray(x, dtype=float)
     n = x.shape[axis]
     if detrend:
+        from scipy import signal
+
         x = signal.detrend(x, axis=axis, type=detrend)
-    w = signal.get_window(window, n, fftbins=True)
+    w = periodic_window(window, n)
     spectrum = np.abs(np.fft.rfft(np.moveaxis(x, axis, -1) * w, axis=-1)) * _line_scale(n, float(np.sum(w)))
     freqs = np.fft.rfftfreq(n, 1.0 / fs)
     amplitude = np.moveaxis(spectrum, -1, axis)
@@ -248,6 +269,8 @@ def psd(x: ArrayLike, fs: float, *, window: str = "hann", nperseg: int | None = 
     >>> round(float(np.sum(p) * (f[1] - f[0])), 1)  # variance 2^2
     4.0
     """
+    from scipy import signal
+
     return signal.welch(x, fs, window=window, nperseg=nperseg, noverlap=noverlap, detrend=detrend,
                         return_onesided=True, scaling="density", axis=axis, average=average)
 
@@ -327,7 +350,7 @@ class RollingSpectrum:
         self.hop = self.nperseg - int(round(self.nperseg * self.overlap))
         if self.hop < 1:
             raise ValueError(f"overlap = {overlap!r} leaves no new sample between segments of {nperseg}")
-        w = signal.get_window(window, self.nperseg, fftbins=True)
+        w = periodic_window(window, self.nperseg)
         self._window = w[:, None]
         self._scale = _line_scale(self.nperseg, float(np.sum(w)))[:, None]
         self._freqs = np.fft.rfftfreq(self.nperseg, 1.0 / self.fs)

@@ -29,7 +29,6 @@ from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicSpline, make_lsq_spline
 
 from .kinematics import PlanetaryKinematics
 from .lines import find_line
@@ -148,6 +147,8 @@ def pulse_angle_at(t: ArrayLike, times: ArrayLike, angle: ArrayLike) -> NDArray[
     times, angle = np.asarray(times, dtype=float), np.asarray(angle, dtype=float)
     if times.size < 2 or np.any(np.diff(times) <= 0.0):
         raise ValueError(f"pulse angle track: {times.size} pulses; at least 2 with increasing times are needed")
+    from scipy.interpolate import CubicSpline   # here: scipy.interpolate takes about 1 s to import
+
     result = CubicSpline(times, angle)(np.asarray(t, dtype=float))
     if np.any(np.diff(result) <= 0.0):
         raise ValueError("pulse angle track: the shaft angle interpolated between the pulses does not increase "
@@ -209,6 +210,8 @@ def carrier_angle_at(t: ArrayLike, times: ArrayLike, wrapped_angle: ArrayLike, *
     span = times[-1] - times[0]
     inner = times[0] + span * np.arange(1, int(span / knot_interval)) / max(int(span / knot_interval), 1)
     knots = np.concatenate([[times[0]] * 4, inner, [times[-1]] * 4])
+    from scipy.interpolate import make_lsq_spline   # here: scipy.interpolate takes about 1 s to import
+
     return make_lsq_spline(times, angle, knots, k=3)(np.asarray(t, dtype=float))
 
 

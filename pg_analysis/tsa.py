@@ -44,8 +44,6 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import signal
-from scipy.interpolate import CubicSpline
 from scipy.linalg import LinAlgError
 from scipy.linalg.lapack import dgtsv
 
@@ -58,6 +56,24 @@ TWO_PI = 2.0 * np.pi
 OVERSAMPLING = 4
 """Upsampling factor before the angular resampling (:func:`planet_average`)."""
 _PAD = 32  # samples mirrored at each end before upsampling (the FIR's half-length is 10 input samples)
+_HALF_LENGTH = 10 * OVERSAMPLING  # of the upsampling FIR, in output samples
+#: The first 41 of the 81 taps of ``scipy.signal.firwin(81, 1 / OVERSAMPLING, window=("kaiser", 5.0))`` (the rest
+#: mirror them), as scipy computes them: the FIR that :func:`scipy.signal.resample_poly` designs for an upsampling
+#: by :data:`OVERSAMPLING` with its default Kaiser window (beta 5, half-length 10 input samples, cut-off at the
+#: input's Nyquist frequency). Stored, so that the analysis does without scipy.signal (about 1 s to import);
+#: tests/test_tsa_fast.py checks them against firwin, bit for bit.
+_TAPS_HALF = (
+    -3.5799115519692397e-19, -0.0002826493947961155, -0.0005257919654294691, -0.00047541698372319285,
+    9.272602735059742e-19, 0.000731628527240472, 0.0012546327308679554, 0.0010630797667137766,
+    -1.7472805760904004e-18, -0.001483012960945929, -0.0024477084927997236, -0.0020065313653163737,
+    2.8035592572493556e-18, 0.002651272519201363, 0.004278788757244029, 0.0034384897676579384,
+    -4.045988095590758e-18, -0.004394791312789362, -0.006995819252739529, -0.00555497139192494,
+    5.391207661875756e-18, 0.00696672908988022, 0.011012871024959067, 0.008698813687590281,
+    -6.730639783647048e-18, -0.010855771610528713, -0.017172133746420345, -0.01360637276719563,
+    7.943245736495797e-18, 0.017243084699543745, 0.027647432518231367, 0.022320837133011542,
+    -8.911164139411955e-18, -0.03003358753863673, -0.05047110570576384, -0.04349443574288513,
+    9.535783356055299e-18, 0.0741357049010938, 0.15836902171996836, 0.22490814275255214,
+    0.250159141272278)
 EDGE_SAMPLES = 12
 """Samples a record needs beyond the span :func:`planet_average` averages (its ``span``): the upsampling FIR
 (half-length 10 input samples) reaches that far into the mirrored padding, whose kink at the record's end is no
@@ -113,11 +129,12 @@ def samples_per_planet_rev(kinematics: PlanetaryKinematics, fs: float) -> int:
 
 def _resample(x: NDArray[np.float64], t: NDArray[np.float64], times: NDArray[np.float64]) -> NDArray[np.float64]:
     """``x`` (sampled at the uniform times ``t``) at ``times``: upsampled :data:`OVERSAMPLING` times by a polyphase
-    FIR (:func:`scipy.signal.resample_poly`, Kaiser window), then a cubic spline. Oversampling first is Fyfe &
-    Munck's remedy for the interpolation error near the Nyquist frequency, which a spline on the raw samples
-    turns into spurious orders (with content up to 0.4 fs, kurtosis errors of several units)."""
+    FIR (:func:`_upsample`, :func:`scipy.signal.resample_poly`'s, Kaiser window), then a cubic spline.
+    Oversampling first is Fyfe & Munck's remedy for the interpolation error near the Nyquist frequency, which a
+    spline on the raw samples turns into spurious orders (with content up to 0.4 fs, kurtosis errors of several
+    units)."""
     pad = min(_PAD, x.size - 1)  # mirrored ends keep the filter's start and end transients off the record
-    fine = signal.resample_poly(np.pad(x, pad, mode="reflect"), OVERSAMPLING, 1, window=_upsampling_taps())
+    fine = _upsample(np.pad(x, pad, mode="reflect"))
     step = (t[-1] - t[0]) / (t.size - 1) / OVERSAMPLING
     return _spline_at(t[0] + step * (np.arange(fine.size) - pad * OVERSAMPLING), fine, times)
 
@@ -125,11 +142,40 @@ def _resample(x: NDArray[np.float64], t: NDArray[np.float64], times: NDArray[np.
 @lru_cache(maxsize=1)
 def _upsampling_taps() -> NDArray[np.float64]:
     """The FIR that :func:`scipy.signal.resample_poly` designs for an upsampling by :data:`OVERSAMPLING` with its
-    default Kaiser window (beta 5, half-length 10 input samples, cut-off at the input's Nyquist frequency), designed
-    once (read-only; ``resample_poly`` copies it)."""
-    taps = signal.firwin(2 * 10 * OVERSAMPLING + 1, 1.0 / OVERSAMPLING, window=("kaiser", 5.0))
+    default Kaiser window (:data:`_TAPS_HALF` mirrored; read-only)."""
+    half = np.array(_TAPS_HALF)
+    taps = np.concatenate([half, half[-2::-1]])
     taps.flags.writeable = False
     return taps
+
+
+@lru_cache(maxsize=1)
+def _polyphase_taps() -> NDArray[np.float64]:
+    """:func:`_upsampling_taps` as :func:`scipy.signal.upfirdn` applies them for ``resample_poly(x, OVERSAMPLING,
+    1)``: times ``OVERSAMPLING``, one zero in front (which centres the output), zero-padded to a multiple of
+    ``OVERSAMPLING``; row ``p`` the taps of output phase ``p``, reversed (read-only, shape (OVERSAMPLING, 21))."""
+    h = np.concatenate([[0.0], _upsampling_taps() * OVERSAMPLING])
+    h = np.concatenate([h, np.zeros(-h.size % OVERSAMPLING)])
+    phases = np.ascontiguousarray(h.reshape(-1, OVERSAMPLING).T[:, ::-1])
+    phases.flags.writeable = False
+    return phases
+
+
+def _upsample(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``scipy.signal.resample_poly(x, OVERSAMPLING, 1, window=_upsampling_taps())`` by upfirdn's arithmetic: each
+    output sample the sum, from 0 and in upfirdn's order, of its phase's taps times the input samples they meet
+    (the same numbers, to the bit), for every output sample at once, without importing scipy.signal."""
+    phases = _polyphase_taps()
+    per_phase = phases.shape[1]
+    length = x.size + per_phase - 1  # input positions an output phase is computed at
+    padded = np.concatenate([np.zeros(per_phase - 1), x, np.zeros(per_phase - 1)])
+    out = np.zeros((OVERSAMPLING, length))  # out[p, i]: output sample OVERSAMPLING i + p
+    product = np.empty_like(out)
+    for j in range(per_phase):
+        np.multiply(padded[None, j:j + length], phases[:, j:j + 1], out=product)
+        out += product
+    first = _HALF_LENGTH + 1  # resample_poly's n_pre_remove: the delay of the centred filter
+    return out.T.reshape(-1)[first:first + OVERSAMPLING * x.size]
 
 
 def _spline_at(knots: NDArray[np.float64], y: NDArray[np.float64], at: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -140,6 +186,8 @@ def _spline_at(knots: NDArray[np.float64], y: NDArray[np.float64], at: NDArray[n
     intervals' polynomials, as ``CubicSpline`` extrapolates). Fewer than four knots: ``CubicSpline`` itself."""
     n = knots.size
     if n < 4:
+        from scipy.interpolate import CubicSpline   # here: scipy.interpolate takes about 1 s to import
+
         return np.asarray(CubicSpline(knots, y)(at), dtype=float)
     dx = np.diff(knots)
     slope = np.diff(y) / dx

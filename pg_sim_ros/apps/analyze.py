@@ -116,7 +116,8 @@ def _rahmonic_summary(cepstrum: Mapping[str, Any] | None) -> str:
     return f"; cepstrum: {name} rahmonic 1 {firsts[name]:.3g} (floor {floor:.2g})"
 
 
-def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource) -> dict[str, Any]:
+def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource, *,
+                recorded: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """The ``carrier`` and ``housing_angles_deg`` arguments of :func:`pg_analysis.offline.analyse` for a
     recording: ``speed`` ``"kinematics"`` is the gear set's nominal speed (its phase from the bag's shaft stream
     when there is one), ``"shafts"`` the carrier angle of a bag's ``/pg_sim/shafts`` (one point per batch,
@@ -124,7 +125,9 @@ def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource) 
     ``"tachless"`` the mesh line's speed; ``"auto"`` takes the kinematics for a pg_sim_ros bag (its recorded
     configuration), the tacho for an imported bag that has one, and the mesh line for anything else. The housing
     sensors' angles come from a pg_sim_ros bag's configuration; without a measured carrier phase (no shaft stream)
-    a housing channel is averaged without planet windows.
+    a housing channel is averaged without planet windows. ``recorded``: the configuration the recording holds,
+    when the caller has it (a sweep case: the one it simulated), instead of reading and checking it again (a
+    configuration module and half of scipy to import, the metadata to parse; the same values).
 
     Raises
     ------
@@ -136,7 +139,7 @@ def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource) 
 
     if speed == "tacho" or speed == "auto" and kinematics is not None and _import_tacho(source) is not None:
         return {"carrier": tacho_track(source, kinematics), "housing_angles_deg": None}
-    config = _recorded_config(source)
+    config = _recorded_config(source) if recorded is None else recorded
     housing = None if config is None else tuple(float(a) for a in config["sensors.housing_angles_deg"])
     if speed == "shafts":
         track = _carrier_track(source, record)

@@ -213,7 +213,7 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
     row.timing["tables_s"] = float(sim.describe()["table_build_s"])   # part of settle_s and record_s
     with _timed(row, "analysis_s"):
         record = read_any(written)
-        options = tsa_options(written, record, model.kinematics, "auto")
+        options = tsa_options(written, record, model.kinematics, "auto", recorded=config)
         for channel in record.names:
             values = channel_indicators(record, channel, kinematics=model.kinematics, **options)
             row.indicators[channel] = {k: v for k, v in values.items() if manifest_indicator(k)}
