@@ -61,7 +61,7 @@ _HALF_LENGTH = 10 * OVERSAMPLING  # of the upsampling FIR, in output samples
 #: mirror them), as scipy computes them: the FIR that :func:`scipy.signal.resample_poly` designs for an upsampling
 #: by :data:`OVERSAMPLING` with its default Kaiser window (beta 5, half-length 10 input samples, cut-off at the
 #: input's Nyquist frequency). Stored, so that the analysis does without scipy.signal (about 1 s to import);
-#: tests/test_tsa_fast.py checks them against firwin, bit for bit.
+#: tests/test_analysis_without_scipy_signal.py checks them against firwin, bit for bit.
 _TAPS_HALF = (
     -3.5799115519692397e-19, -0.0002826493947961155, -0.0005257919654294691, -0.00047541698372319285,
     9.272602735059742e-19, 0.000731628527240472, 0.0012546327308679554, 0.0010630797667137766,
