@@ -48,6 +48,11 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+# The analysis imports these where it uses them (a sweep worker needs none of them); the live node takes them at
+# its start: imported by its first analysis, they held the stream's intake for over a second ("stream stale").
+import scipy.interpolate  # noqa: F401
+import scipy.signal  # noqa: F401
+import scipy.stats  # noqa: F401
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
