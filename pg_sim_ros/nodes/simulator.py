@@ -41,6 +41,10 @@ from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
+# The mesh stiffness computation imports these where it uses them (a run whose stiffness pieces are cached needs
+# neither); the live node takes them at its start, not in a parameter change that computes new pieces.
+import scipy.integrate  # noqa: F401
+import scipy.optimize  # noqa: F401
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
