@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import SCHEMA, Config
+from ..rules import check_rules
 from ..dynamics.model import DynamicModel
 from ..gears.faults import FAULT_SLOTS
 from .chunk import SimulationChunk
@@ -50,7 +51,7 @@ from .schedules import Motion, Ramp, SpeedSchedule
 from .sensors import noise_std
 from .solver_setup import DIVERGENCE_FACTOR, SolverSetup
 
-__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator"]
+__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator", "rule_keys"]
 
 SPEED_KEY = "operating.sun_speed_rpm"
 
@@ -59,6 +60,43 @@ TVMS_PREFIXES = ("gears.", "material.youngs_modulus", "material.poisson_ratio", 
                  "contact.", "roughness.", *(f"{slot}." for slot in FAULT_SLOTS), "wear.", "operating.input_torque",
                  "tvms.")
 _DEFAULTS = {p.key: p.default for p in SCHEMA}
+_SPEED_PARAMETER = next(p for p in SCHEMA if p.key == SPEED_KEY)
+
+
+class _ReadKeys(Mapping[str, Any]):
+    """A configuration's values that remember which keys were read (:func:`rule_keys`); iterating reads them
+    all."""
+
+    def __init__(self, values: Mapping[str, Any]) -> None:
+        self._values = values
+        self.read: set[str] = set()
+        self.iterated = False
+
+    def __getitem__(self, key: str) -> Any:
+        self.read.add(key)
+        return self._values[key]
+
+    def __iter__(self) -> Any:
+        self.iterated = True
+        return iter(self._values)
+
+    def __len__(self) -> int:
+        self.iterated = True
+        return len(self._values)
+
+
+def rule_keys(config: Config) -> frozenset[str] | None:
+    """The keys the cross-parameter rules (:func:`pg_sim_ros.rules.check_rules`) read to accept ``config``, or
+    None if they read all of them (they iterated over the mapping).
+
+    The rules are a function of the values they read: a configuration that differs from ``config`` only in
+    keys outside this set passes them too, and they read the same keys of it (the same branches are taken), so
+    its set is the same. A speed schedule changes the sun speed at every refresh (every 40 ms), which the rules
+    do not read: each refresh then checks the speed against its own parameter's range only
+    (:meth:`Simulator._prepare`), instead of every rule again (2 ms each on the paper set with a pit)."""
+    reads = _ReadKeys(config)
+    check_rules(reads)
+    return None if reads.iterated else frozenset(reads.read)
 
 
 @dataclass(frozen=True)
@@ -108,6 +146,8 @@ class Simulator:
         self._ramp: Ramp | None = None
         self._schedule: SpeedSchedule | None = None
         self._refresh_at = 0         # sample of the schedule's next refresh of the model
+        self._rules_read: tuple[tuple[Config, ...], frozenset[str] | None] | None = None   # configurations and
+        # their rule_keys
 
     # ------------------------------------------------------------------------------------------- properties
     @property
@@ -491,8 +531,7 @@ class Simulator:
         """:meth:`prepare` with the nominal sun acceleration (rad/s^2) of the new set-up; the TVMS are kept
         unless the change touches what they depend on. A set-up with an acceleration, or for a run that records
         its state, is on the time grid."""
-        config = self._config.updated(changes)
-        touched = frozenset(k for k in config if config[k] != self._config[k])
+        config, touched = self._updated(changes)
         angle_grid = sun_acceleration == 0.0 and not self._recording
         if not touched and sun_acceleration == self.sun_acceleration and angle_grid == self._setup.angle_grid:
             return PreparedChange(base=self._config, config=config, touched=touched, model=None, setup=None)
@@ -502,6 +541,27 @@ class Simulator:
             model = DynamicModel.from_values(config, self._model.tables if reuse else None)
         return PreparedChange(base=self._config, config=config, touched=touched, model=model,
                               setup=SolverSetup.build(config, model, sun_acceleration, angle_grid=angle_grid))
+
+    def _updated(self, changes: Mapping[str, Any]) -> tuple[Config, frozenset[str]]:
+        """The configuration in force with ``changes`` (:meth:`Config.updated <pg_sim_ros.config.Config.updated>`)
+        and the keys whose values differ. A change of the sun speed alone, which the cross-parameter rules of the
+        configuration in force do not read (:func:`rule_keys`), is checked against the speed's own range only:
+        the same configuration, or the same :class:`~pg_sim_ros.errors.ConfigError`."""
+        base = self._config
+        if changes.keys() == {SPEED_KEY}:
+            if self._rules_read is None or all(c is not base for c in self._rules_read[0]):
+                self._rules_read = ((base,), rule_keys(base))
+            read = self._rules_read[1]
+            if read is not None and SPEED_KEY not in read:
+                values = dict(base)
+                values[SPEED_KEY] = _SPEED_PARAMETER.coerce(changes[SPEED_KEY])
+                config = Config(values)
+                # the same keys decide the rules for both (rule_keys); the base stays in force if the change is
+                # not applied (a refresh at the speed in force)
+                self._rules_read = ((base, config), read)
+                return config, frozenset({SPEED_KEY} if values[SPEED_KEY] != base[SPEED_KEY] else ())
+        config = base.updated(changes)
+        return config, frozenset(k for k in config if config[k] != base[k])
 
     def apply(self, prepared: PreparedChange, *, speed: tuple[float, float] | None = None) -> Config:
         """Put a change from :meth:`prepare` in force at the next sample (second phase of :meth:`update`);
