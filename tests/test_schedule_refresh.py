@@ -1,8 +1,10 @@
 """The refreshes of a speed schedule (:meth:`Simulator.follow_speed`): each one's configuration is the one
-:meth:`Config.updated` gives, and the cross-parameter rules are skipped only where they do not read the speed.
+:meth:`Config.updated` gives, the cross-parameter rules are skipped only where they do not read the speed, and
+what a refresh's set-up takes from a cache is what it would compute.
 
-References: :meth:`pg_sim_ros.config.Config.updated` (the full validation) and rules of our own that read the
-speed, patched in where the configuration and the simulator call them.
+References: :meth:`pg_sim_ros.config.Config.updated` (the full validation), rules of our own that read the
+speed, patched in where the configuration and the simulator call them, and
+:func:`pg_sim_ros.simulation.integrator.piece_lookup`.
 """
 
 from __future__ import annotations
@@ -10,13 +12,14 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
+import numpy as np
 import pytest
 
 from pg_sim_ros import config as config_module
 from pg_sim_ros.config import resolve_config
 from pg_sim_ros.errors import ConfigError
 from pg_sim_ros.rules import check_rules
-from pg_sim_ros.simulation import solver
+from pg_sim_ros.simulation import integrator, solver, solver_setup
 from pg_sim_ros.simulation.solver import SPEED_KEY, Simulator, rule_keys
 
 RK4_ONLY = {"solver.table_memory_mb": 0}
@@ -90,3 +93,14 @@ def test_the_rule_keys_are_found_again_for_a_new_configuration(monkeypatch: pyte
     sim.follow_speed([0.0, 0.1], [650.0, 1000.0], interval=64)
     with pytest.raises(ConfigError, match="test rule"):
         sim.advance(1280)
+
+
+def test_the_remembered_piece_lookup_is_the_lookup_of_the_breaks_given() -> None:
+    breaks = Simulator(resolve_config("paper", overrides=RK4_ONLY)).model.mesh_pieces.breaks
+    other = breaks.copy()
+    other[1:-1] += 0.3 * np.diff(breaks)[:-1]             # the same size and period, other pieces
+    for values in (breaks, other, breaks.copy(), other):
+        lookup, scale = solver_setup._piece_lookup(values)
+        expected, expected_scale = integrator.piece_lookup(values)
+        np.testing.assert_array_equal(lookup, expected)
+        assert scale == expected_scale

@@ -260,6 +260,8 @@ class Simulator:
             take = min(remaining, until - self._delivered)
             parts.append(self._deliver(take, record_state))
             remaining -= take
+        if len(parts) == 1:              # one piece (no ramp step or refresh inside): nothing to join
+            return parts[0]
         return SimulationChunk.concatenate(parts) if parts else self._deliver(0, record_state)
 
     def _apply_due(self) -> int:
@@ -509,7 +511,7 @@ class Simulator:
         if interval < 1:
             raise ValueError(f"follow_speed interval = {interval} must be >= 1 sample")
         for value in (rpm.min(), rpm.max()):
-            self._config.updated({SPEED_KEY: float(value)})
+            self._updated({SPEED_KEY: float(value)})
         self._ramp = None
         self._schedule = SpeedSchedule(samples=self._delivered + np.round(t * self.sample_rate).astype(np.int64),
                                        hz=rpm / 60.0, sample_rate=self.sample_rate, interval=interval,

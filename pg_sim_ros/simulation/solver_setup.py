@@ -88,7 +88,7 @@ def kernel_system(model: DynamicModel, layout: SensorLayout, order: int, cutoff_
     none = np.zeros((0, *pieces.coefficients.shape[1:]))
     wear = (none, none) if model.wear_pieces is None else \
         (model.wear_pieces.coefficients, model.wear_pieces.derivative().coefficients)
-    lookup, lookup_scale = integrator.piece_lookup(pieces.breaks)
+    lookup, lookup_scale = _piece_lookup(pieces.breaks)
     sections = order // 2
     q = np.array([1.0 / (2.0 * math.cos((2 * k + 1) * math.pi / (2 * order))) for k in range(sections)])
     return integrator.KernelSystem(
@@ -102,6 +102,22 @@ def kernel_system(model: DynamicModel, layout: SensorLayout, order: int, cutoff_
         phase_cos=np.cos(model.error_phase), zp=float(model.geometry.planet.teeth), rate=model.planet_rate,
         prim_acc=prim_acc, prim_force=prim_force, prim_off=prim_off,
         f_w0=np.full(sections, 2.0 * math.pi * cutoff_hz), f_iq=1.0 / q)
+
+
+def _piece_lookup(breaks: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:
+    """:func:`pg_sim_ros.simulation.integrator.piece_lookup` of ``breaks``, remembered by their values: a speed
+    schedule builds a set-up at every refresh with the same stiffness pieces (0.36 ms each on the paper set).
+    The array returned is shared (the kernels only read it; a read-only flag would change their signature)."""
+    key = breaks.tobytes()
+    found = _LOOKUPS.get(key)
+    if found is None:
+        if len(_LOOKUPS) >= 32:
+            _LOOKUPS.pop(next(iter(_LOOKUPS)))
+        found = _LOOKUPS[key] = integrator.piece_lookup(breaks)
+    return found
+
+
+_LOOKUPS: dict[bytes, tuple[NDArray[np.int64], float]] = {}   # piece_lookup by the breaks' bytes
 
 
 def _primitives(model: DynamicModel, layout: SensorLayout) -> tuple[NDArray[np.int64], NDArray[np.int64],
