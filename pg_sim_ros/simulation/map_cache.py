@@ -6,6 +6,10 @@ system (:class:`~pg_sim_ros.simulation.integrator.KernelSystem`: matrices, stiff
 is the SHA-256 of all of them (the integrator's source file included, so a changed integrator never reads an
 old map); a run, a test or a sweep case with the same model and speed reads the maps instead of building them
 (the paper preset at 800 r/min: 25 maps, 9.4 MB, built in about a second on two cores, read in a few ms).
+The resampling kernels of the set-ups (:class:`~pg_sim_ros.simulation.resampler.ResamplingKernel`, designed
+and checked against their stop band in about 25 ms each, and their Farrow polynomials) are kept too, in the
+subfolder ``kernels``, by the SHA-256 of the resampler's source and the design: a run along a speed profile
+needs three of them (the grids of its start and end speeds and the time grid), read in well under 1 ms each.
 
 Where: ``$PG_SIM_ROS_CACHE`` if set (``off`` disables the cache), else ``$XDG_CACHE_HOME/pg_sim_ros/maps``
 (``~/.cache/pg_sim_ros/maps``). Files are written atomically (a temporary name, then a rename), so concurrent
@@ -23,9 +27,11 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from . import integrator
+from . import integrator, resampler
+from .resampler import ResamplingKernel
 
-__all__ = ["MAX_CACHE_BYTES", "cache_folder", "load_maps", "map_key", "store_maps"]
+__all__ = ["MAX_CACHE_BYTES", "cache_folder", "load_kernel", "load_maps", "map_key", "read_arrays", "store_kernel",
+           "store_maps", "write_arrays"]
 
 #: Bytes the cache may hold; the least recently used files go beyond it.
 MAX_CACHE_BYTES = 2 << 30
@@ -56,15 +62,10 @@ def map_key(system: integrator.KernelSystem, grid: tuple[NDArray[np.float64], fl
 def load_maps(key: str, shapes: tuple[tuple[int, ...], ...]) -> tuple[NDArray[np.float64], ...] | None:
     """The maps stored under ``key`` if a whole file with arrays of ``shapes`` is there, else None."""
     folder = cache_folder()
-    if folder is None:
+    stored = None if folder is None else read_arrays(folder / f"{key}.npz", _NAMES)
+    if stored is None:
         return None
-    path = folder / f"{key}.npz"
-    try:
-        with np.load(path) as stored:
-            arrays = tuple(np.ascontiguousarray(stored[name]) for name in _NAMES)
-        os.utime(path)                       # recently used
-    except (OSError, ValueError, KeyError, EOFError):
-        return None
+    arrays = tuple(stored[name] for name in _NAMES)
     if tuple(a.shape for a in arrays) != shapes:
         return None
     return arrays
@@ -73,17 +74,69 @@ def load_maps(key: str, shapes: tuple[tuple[int, ...], ...]) -> tuple[NDArray[np
 def store_maps(key: str, tables: tuple[NDArray[np.float64], ...]) -> None:
     """Store a whole set of maps under ``key`` (atomically; a cache that cannot be written is skipped)."""
     folder = cache_folder()
-    if folder is None:
-        return
+    if folder is not None:
+        write_arrays(folder, key, dict(zip(_NAMES, tables)))
+
+
+def read_arrays(path: Path, names: tuple[str, ...]) -> dict[str, NDArray[np.generic]] | None:
+    """The arrays ``names`` of the ``.npz`` file ``path`` (contiguous), None if it does not read whole or lacks
+    one; a file read is marked recently used."""
+    try:
+        with np.load(path) as stored:
+            arrays = {name: np.ascontiguousarray(stored[name]) for name in names}
+        os.utime(path)                       # recently used
+    except (OSError, ValueError, KeyError, EOFError):
+        return None
+    return arrays
+
+
+def write_arrays(folder: Path, key: str, arrays: dict[str, NDArray[np.generic]]) -> None:
+    """Write ``arrays`` to ``folder/key.npz`` atomically (a temporary name, then a rename) and keep the folder
+    within :data:`MAX_CACHE_BYTES`; a folder that cannot be written is skipped."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=".maps-", suffix=".npz", dir=folder)
+        handle, temporary = tempfile.mkstemp(prefix=".cache-", suffix=".npz", dir=folder)
         with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, **dict(zip(_NAMES, tables)))
+            np.savez(stream, **arrays)
         os.replace(temporary, folder / f"{key}.npz")
         _prune(folder)
     except OSError:
         return
+
+
+def load_kernel(design: tuple[float, ...]) -> tuple[ResamplingKernel, NDArray[np.float64]] | None:
+    """The resampling kernel of ``design`` = (sample rate, attenuation, delay, points per sample, Farrow spacing)
+    and its Farrow polynomials, as stored by :func:`store_kernel`, or None."""
+    path = _kernel_path(design)
+    stored = None if path is None else read_arrays(path, _KERNEL_NAMES)
+    if stored is None:
+        return None
+    scalars = {name: stored[name].item() for name in _KERNEL_NAMES if stored[name].size == 1}  # Python numbers
+    if set(scalars) != set(_KERNEL_NAMES) - {"table", "farrow"}:
+        return None
+    kernel = ResamplingKernel(**scalars, table=stored["table"])
+    return kernel, stored["farrow"]
+
+
+def store_kernel(design: tuple[float, ...], kernel: ResamplingKernel, farrow: NDArray[np.float64]) -> None:
+    """Store the kernel of ``design`` (:func:`load_kernel`) and its Farrow polynomials."""
+    path = _kernel_path(design)
+    if path is not None:
+        arrays = {name: np.asarray(getattr(kernel, name)) for name in _KERNEL_NAMES if name != "farrow"}
+        write_arrays(path.parent, path.stem, {**arrays, "farrow": farrow})
+
+
+def _kernel_path(design: tuple[float, ...]) -> Path | None:
+    """``kernels/<SHA-256 of the resampler's source and the design>.npz`` in the cache, None when it is off."""
+    folder = cache_folder()
+    if folder is None:
+        return None
+    digest = hashlib.sha256(Path(resampler.__file__).read_bytes())
+    digest.update(" ".join(float(value).hex() for value in design).encode())
+    return folder / "kernels" / f"{digest.hexdigest()}.npz"
+
+
+_KERNEL_NAMES = ("half", "beta", "delay", "attenuation_db", "sample_rate", "table", "density", "farrow")
 
 
 def _prune(folder: Path) -> None:

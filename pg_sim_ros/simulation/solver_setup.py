@@ -31,6 +31,7 @@ from ..dynamics.matrices import planet_slice
 from ..dynamics.model import DynamicModel
 from ..errors import ModelError
 from . import general, integrator
+from .map_cache import load_kernel, store_kernel
 from .resampler import ResamplingKernel
 from .sensors import SensorLayout, group_delay
 
@@ -225,10 +226,10 @@ class SolverSetup:
                               n + model.coordinate_index("sun", 2), n + model.coordinate_index("carrier", 2)],
                              dtype=np.int64)
         design = (sample_rate, float(cfg["solver.alias_rejection_db"]), group_delay(order, cutoff), round(ratio, 6))
-        kernel = _kernel(*design)
+        kernel, farrow = _resampling(*design, dt * sample_rate)
         return cls(layout=layout, sample_rate=sample_rate, angle_grid=angle_grid, points_per_mesh=per_mesh,
                    per_sample=oversampling, dtheta=dtheta, dt=dt, steps=steps, omega_max=omega_max,
-                   system=system, size=size, kernel=kernel, farrow=_farrow(*design, dt * sample_rate),
+                   system=system, size=size, kernel=kernel, farrow=farrow,
                    threshold=float(cfg["solver.contact_margin"]) * model.static_deflection,
                    limit=DIVERGENCE_FACTOR * np.abs(model.mesh_rows @ model.static_state) + model.half_backlash,
                    block=block, stride=stride, revolution=revolution, map_of_block=map_of_block,
@@ -312,7 +313,16 @@ def _kernel(sample_rate: float, attenuation_db: float, delay: float, ratio: floa
 
 
 @functools.lru_cache(maxsize=32)
-def _farrow(sample_rate: float, attenuation_db: float, delay: float, ratio: float, spacing: float
-            ) -> NDArray[np.float64]:
-    """The resampler's polynomials for points ``spacing`` output samples apart (one fit per design and spacing)."""
-    return _kernel(sample_rate, attenuation_db, delay, ratio).polynomial(spacing)
+def _resampling(sample_rate: float, attenuation_db: float, delay: float, ratio: float, spacing: float
+                ) -> tuple[ResamplingKernel, NDArray[np.float64]]:
+    """The kernel of a design and the resampler's polynomials for points ``spacing`` output samples apart (one fit
+    per design and spacing): read from the disk cache (:func:`~pg_sim_ros.simulation.map_cache.load_kernel`), or
+    designed and fitted, and stored."""
+    design = (sample_rate, attenuation_db, delay, ratio, spacing)
+    stored = load_kernel(design)
+    if stored is not None:
+        return stored
+    kernel = _kernel(sample_rate, attenuation_db, delay, ratio)
+    farrow = kernel.polynomial(spacing)
+    store_kernel(design, kernel, farrow)
+    return kernel, farrow

@@ -1,0 +1,78 @@
+"""The disk cache of the resampling kernels (:func:`pg_sim_ros.simulation.map_cache.load_kernel`): a set-up reads
+the kernel and Farrow polynomials of its design bit for bit as designed, another design gets another file, a
+damaged file is ignored and replaced, ``PG_SIM_ROS_CACHE=off`` writes nothing.
+
+Reference: :meth:`ResamplingKernel.design <pg_sim_ros.simulation.resampler.ResamplingKernel.design>` and
+:meth:`~pg_sim_ros.simulation.resampler.ResamplingKernel.polynomial` called directly.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pg_sim_ros.simulation import solver_setup
+from pg_sim_ros.simulation.resampler import ResamplingKernel
+from pg_sim_ros.simulation.sensors import group_delay
+
+DELAY = group_delay(10, 0.8 * 6400.0)
+DESIGNS = [(12800.0, 120.0, DELAY, 4.0, 0.25), (12800.0, 100.0, DELAY, 4.0, 0.25),
+           (12800.0, 120.0, DELAY, 4.32, 1.0 / 4.32)]   # two attenuations, the time grid and a rotation grid's
+
+
+def _reference(design: tuple[float, ...]) -> tuple[ResamplingKernel, np.ndarray]:
+    rate, attenuation, delay, ratio, spacing = design
+    kernel = ResamplingKernel.design(rate, attenuation_db=attenuation, delay=delay, ratio=ratio)
+    return kernel, kernel.polynomial(spacing)
+
+
+def _assert_same(found: tuple[ResamplingKernel, np.ndarray], expected: tuple[ResamplingKernel, np.ndarray]) -> None:
+    (kernel, farrow), (reference, reference_farrow) = found, expected
+    for name in ("half", "beta", "delay", "attenuation_db", "sample_rate", "density"):
+        assert getattr(kernel, name) == getattr(reference, name)
+        assert type(getattr(kernel, name)) is type(getattr(reference, name))
+    np.testing.assert_array_equal(kernel.table, reference.table)
+    np.testing.assert_array_equal(farrow, reference_farrow)
+    assert kernel.table.flags.c_contiguous and farrow.flags.c_contiguous
+
+
+def _fresh() -> None:
+    solver_setup._resampling.cache_clear()
+    solver_setup._kernel.cache_clear()
+
+
+def test_kernels_are_read_back_bit_for_bit_by_design(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PG_SIM_ROS_CACHE", str(tmp_path))
+    references = [_reference(design) for design in DESIGNS]
+    _fresh()
+    for design, reference in zip(DESIGNS, references):
+        _assert_same(solver_setup._resampling(*design), reference)        # designed and stored
+    files = sorted((tmp_path / "kernels").glob("*.npz"))
+    assert len(files) == len(DESIGNS)
+    assert not list(tmp_path.glob("*.npz"))                               # beside the maps, not among them
+
+    def refuse(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the kernel was designed, not read")
+
+    monkeypatch.setattr(ResamplingKernel, "design", refuse)
+    _fresh()
+    for design, reference in zip(reversed(DESIGNS), reversed(references)):
+        _assert_same(solver_setup._resampling(*design), reference)        # read
+    monkeypatch.undo()
+
+    monkeypatch.setenv("PG_SIM_ROS_CACHE", str(tmp_path))
+    for path in files:
+        path.write_bytes(b"not a kernel file")                            # damaged: ignored, designed, replaced
+    _fresh()
+    _assert_same(solver_setup._resampling(*DESIGNS[0]), references[0])
+    assert sum(np.load(path)["table"].ndim == 2 for path in files if path.stat().st_size > 100) == 1
+
+
+def test_cache_off_writes_no_kernel(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PG_SIM_ROS_CACHE", "off")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    _fresh()
+    _assert_same(solver_setup._resampling(*DESIGNS[1]), _reference(DESIGNS[1]))
+    assert not list(tmp_path.rglob("*"))
