@@ -66,7 +66,7 @@ from numpy.typing import ArrayLike, NDArray
 from ..config import SCHEMA, Config, read_yaml
 from ..errors import ConfigError
 from ..gears.faults import is_fault_key
-from .solver import SPEED_KEY, Simulator
+from .solver import SPEED_KEY, Simulator, updated_config
 
 __all__ = ["TORQUE_KEY", "TRACE_COLUMNS", "OperatingProfile", "ProfileDriver", "Signal", "load_profile", "read_trace"]
 
@@ -322,7 +322,7 @@ class OperatingProfile:
                 continue
             for i in (int(np.argmin(signal.values)), int(np.argmax(signal.values))):
                 try:
-                    config.updated({key: float(signal.values[i])})
+                    updated_config(config, {key: float(signal.values[i])})
                 except ConfigError as exc:
                     raise ConfigError(key, f"profile {signal.source} at t = {signal.times[i]:g} s: {exc}") from None
 

@@ -51,7 +51,7 @@ from .schedules import Motion, Ramp, SpeedSchedule
 from .sensors import noise_std
 from .solver_setup import DIVERGENCE_FACTOR, SolverSetup
 
-__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator", "rule_keys"]
+__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator", "rule_keys", "updated_config"]
 
 SPEED_KEY = "operating.sun_speed_rpm"
 
@@ -97,6 +97,35 @@ def rule_keys(config: Config) -> frozenset[str] | None:
     reads = _ReadKeys(config)
     check_rules(reads)
     return None if reads.iterated else frozenset(reads.read)
+
+
+def updated_config(base: Config, changes: Mapping[str, Any]) -> tuple[Config, frozenset[str]]:
+    """``base`` with ``changes`` (:meth:`Config.updated <pg_sim_ros.config.Config.updated>`) and the keys whose
+    values differ. A change of the sun speed alone, which the cross-parameter rules of ``base`` do not read
+    (:func:`rule_keys`), is checked against the speed's own range only: the same configuration, or the same
+    :class:`~pg_sim_ros.errors.ConfigError`."""
+    if changes.keys() == {SPEED_KEY}:
+        known = [keys for config, keys in _RULES_READ if config is base]
+        read = known[0] if known else rule_keys(base)
+        if not known:
+            _remember_rules(base, read)
+        if read is not None and SPEED_KEY not in read:
+            values = dict(base)
+            values[SPEED_KEY] = _SPEED_PARAMETER.coerce(changes[SPEED_KEY])
+            config = Config(values)
+            _remember_rules(config, read)          # the same keys decide the rules for it (rule_keys)
+            return config, frozenset({SPEED_KEY} if values[SPEED_KEY] != base[SPEED_KEY] else ())
+    config = base.updated(changes)
+    return config, frozenset(k for k in config if config[k] != base[k])
+
+
+def _remember_rules(config: Config, read: frozenset[str] | None) -> None:
+    """Keep ``config`` and its :func:`rule_keys` among the last few (by identity: the entry holds the object)."""
+    _RULES_READ.append((config, read))
+    del _RULES_READ[:-8]
+
+
+_RULES_READ: list[tuple[Config, frozenset[str] | None]] = []   # recent configurations and their rule_keys
 
 
 @dataclass(frozen=True)
@@ -146,8 +175,6 @@ class Simulator:
         self._ramp: Ramp | None = None
         self._schedule: SpeedSchedule | None = None
         self._refresh_at = 0         # sample of the schedule's next refresh of the model
-        self._rules_read: tuple[tuple[Config, ...], frozenset[str] | None] | None = None   # configurations and
-        # their rule_keys
 
     # ------------------------------------------------------------------------------------------- properties
     @property
@@ -545,25 +572,8 @@ class Simulator:
                               setup=SolverSetup.build(config, model, sun_acceleration, angle_grid=angle_grid))
 
     def _updated(self, changes: Mapping[str, Any]) -> tuple[Config, frozenset[str]]:
-        """The configuration in force with ``changes`` (:meth:`Config.updated <pg_sim_ros.config.Config.updated>`)
-        and the keys whose values differ. A change of the sun speed alone, which the cross-parameter rules of the
-        configuration in force do not read (:func:`rule_keys`), is checked against the speed's own range only:
-        the same configuration, or the same :class:`~pg_sim_ros.errors.ConfigError`."""
-        base = self._config
-        if changes.keys() == {SPEED_KEY}:
-            if self._rules_read is None or all(c is not base for c in self._rules_read[0]):
-                self._rules_read = ((base,), rule_keys(base))
-            read = self._rules_read[1]
-            if read is not None and SPEED_KEY not in read:
-                values = dict(base)
-                values[SPEED_KEY] = _SPEED_PARAMETER.coerce(changes[SPEED_KEY])
-                config = Config(values)
-                # the same keys decide the rules for both (rule_keys); the base stays in force if the change is
-                # not applied (a refresh at the speed in force)
-                self._rules_read = ((base, config), read)
-                return config, frozenset({SPEED_KEY} if values[SPEED_KEY] != base[SPEED_KEY] else ())
-        config = base.updated(changes)
-        return config, frozenset(k for k in config if config[k] != base[k])
+        """:func:`updated_config` of the configuration in force."""
+        return updated_config(self._config, changes)
 
     def apply(self, prepared: PreparedChange, *, speed: tuple[float, float] | None = None) -> Config:
         """Put a change from :meth:`prepare` in force at the next sample (second phase of :meth:`update`);
