@@ -31,20 +31,43 @@ def test_the_rules_read_the_geometry_and_the_fault_but_not_the_speed() -> None:
     assert {"gears.sun_teeth", "gears.planet_count", "sensors.planets", "fault.type"} <= keys
 
 
-@pytest.mark.parametrize("speed", [400.0, 777.25, "1234.5", 1200])
-def test_a_speed_change_gives_the_configuration_config_updated_gives(speed: Any) -> None:
+@pytest.mark.parametrize("changes", [{SPEED_KEY: 400.0}, {SPEED_KEY: 777.25}, {SPEED_KEY: "1234.5"},
+                                     {SPEED_KEY: 1200}, {"operating.input_torque": 25},
+                                     {SPEED_KEY: 900.0, "operating.input_torque": "21.5"},
+                                     {"roughness.D": 1.6}, {"roughness.preset": "B"}, {"gears.planet_count": 3}])
+def test_a_change_gives_the_configuration_config_updated_gives(changes: dict[str, Any]) -> None:
     sim = Simulator(resolve_config("paper", overrides=RK4_ONLY))
-    expected = sim.config.updated({SPEED_KEY: speed})
+    expected = sim.config.updated(changes)
     for _ in range(2):                                  # the second from the first's remembered rule keys
-        config, touched = sim._updated({SPEED_KEY: speed})
+        config, touched = sim._updated(changes)
         assert dict(config) == dict(expected) and list(config) == list(expected)
-        assert type(config[SPEED_KEY]) is float
-        assert touched == ({SPEED_KEY} if float(speed) != sim.config[SPEED_KEY] else set())
-    with pytest.raises(ConfigError) as fast:
-        sim._updated({SPEED_KEY: -5.0})
-    with pytest.raises(ConfigError) as full:
-        sim.config.updated({SPEED_KEY: -5.0})
-    assert str(fast.value) == str(full.value)
+        assert all(type(config[k]) is type(expected[k]) for k in expected)
+        assert touched == {k for k in expected if expected[k] != sim.config[k]}
+    for bad in ({SPEED_KEY: -5.0}, {"operating.input_torque": "x"}, {"operating.no_such_key": 1.0}):
+        with pytest.raises(ConfigError) as fast:
+            sim._updated(bad)
+        with pytest.raises(ConfigError) as full:
+            sim.config.updated(bad)
+        assert str(fast.value) == str(full.value)
+
+
+def test_configurations_that_agree_on_the_rule_keys_share_them(monkeypatch: pytest.MonkeyPatch) -> None:
+    calls = []
+
+    def counted(values: Mapping[str, Any]) -> None:
+        calls.append(1)
+        check_rules(values)
+    monkeypatch.setattr(solver, "check_rules", counted)
+    monkeypatch.setattr(solver, "_RULES_READ", [])
+    first = resolve_config("paper", overrides={SPEED_KEY: 611.0})
+    solver.updated_config(first, {SPEED_KEY: 612.0})
+    assert len(calls) == 1
+    solver.updated_config(resolve_config("paper", overrides={SPEED_KEY: 613.0, "sensors.noise_seed": 5}),
+                          {SPEED_KEY: 614.0})           # another object, the same values where the rules read
+    assert len(calls) == 1
+    solver.updated_config(resolve_config("paper", overrides={SPEED_KEY: 611.0, "fault.tooth": 3}),
+                          {SPEED_KEY: 612.0})           # a value the rules read differs: found again
+    assert len(calls) == 2
 
 
 def _patch_rules(monkeypatch: pytest.MonkeyPatch, rule: Any) -> None:
@@ -55,6 +78,7 @@ def _patch_rules(monkeypatch: pytest.MonkeyPatch, rule: Any) -> None:
         rule(values)
     monkeypatch.setattr(config_module, "check_rules", rules)
     monkeypatch.setattr(solver, "check_rules", rules)
+    monkeypatch.setattr(solver, "_RULES_READ", [])       # the keys the real rules read do not hold for these
 
 
 def _no_speed_band(values: Mapping[str, Any]) -> None:

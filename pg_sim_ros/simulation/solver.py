@@ -60,7 +60,7 @@ TVMS_PREFIXES = ("gears.", "material.youngs_modulus", "material.poisson_ratio", 
                  "contact.", "roughness.", *(f"{slot}." for slot in FAULT_SLOTS), "wear.", "operating.input_torque",
                  "tvms.")
 _DEFAULTS = {p.key: p.default for p in SCHEMA}
-_SPEED_PARAMETER = next(p for p in SCHEMA if p.key == SPEED_KEY)
+_PARAMETERS = {p.key: p for p in SCHEMA}
 
 
 class _ReadKeys(Mapping[str, Any]):
@@ -93,7 +93,7 @@ def rule_keys(config: Config) -> frozenset[str] | None:
     keys outside this set passes them too, and they read the same keys of it (the same branches are taken), so
     its set is the same. A speed schedule changes the sun speed at every refresh (every 40 ms), which the rules
     do not read: each refresh then checks the speed against its own parameter's range only
-    (:meth:`Simulator._prepare`), instead of every rule again (2 ms each on the paper set with a pit)."""
+    (:func:`updated_config`), instead of every rule again (2 ms each on the paper set with a pit)."""
     reads = _ReadKeys(config)
     check_rules(reads)
     return None if reads.iterated else frozenset(reads.read)
@@ -101,26 +101,39 @@ def rule_keys(config: Config) -> frozenset[str] | None:
 
 def updated_config(base: Config, changes: Mapping[str, Any]) -> tuple[Config, frozenset[str]]:
     """``base`` with ``changes`` (:meth:`Config.updated <pg_sim_ros.config.Config.updated>`) and the keys whose
-    values differ. A change of the sun speed alone, which the cross-parameter rules of ``base`` do not read
-    (:func:`rule_keys`), is checked against the speed's own range only: the same configuration, or the same
-    :class:`~pg_sim_ros.errors.ConfigError`."""
-    if changes.keys() == {SPEED_KEY}:
-        known = [keys for config, keys in _RULES_READ if config is base]
-        read = known[0] if known else rule_keys(base)
-        if not known:
-            _remember_rules(base, read)
-        if read is not None and SPEED_KEY not in read:
+    values differ.
+
+    Changes of keys the cross-parameter rules of ``base`` do not read (:func:`rule_keys`; e.g. the sun speed
+    and the input torque), other than the roughness keys (whose preset ``Config.updated`` reconciles), are
+    checked against their own parameters' rules only: the same configuration, or the same
+    :class:`~pg_sim_ros.errors.ConfigError`. The rule keys are found once for the configurations that agree on
+    them (:func:`_known_rule_keys`)."""
+    if changes and all(k in _PARAMETERS and not k.startswith("roughness.") for k in changes):
+        read = _known_rule_keys(base)
+        if read is not None and read.isdisjoint(changes):
             values = dict(base)
-            values[SPEED_KEY] = _SPEED_PARAMETER.coerce(changes[SPEED_KEY])
+            for key, raw in changes.items():
+                values[key] = _PARAMETERS[key].coerce(raw)
             config = Config(values)
             _remember_rules(config, read)          # the same keys decide the rules for it (rule_keys)
-            return config, frozenset({SPEED_KEY} if values[SPEED_KEY] != base[SPEED_KEY] else ())
+            return config, frozenset(k for k in changes if values[k] != base[k])
     config = base.updated(changes)
     return config, frozenset(k for k in config if config[k] != base[k])
 
 
+def _known_rule_keys(config: Config) -> frozenset[str] | None:
+    """:func:`rule_keys` of ``config``: those of a recent configuration that has the same values at them (the
+    rules then take the same branches, :func:`rule_keys`), else found and remembered."""
+    for known, read in reversed(_RULES_READ):
+        if known is config or (read is not None and all(config[k] == known[k] for k in read)):
+            return read
+    read = rule_keys(config)
+    _remember_rules(config, read)
+    return read
+
+
 def _remember_rules(config: Config, read: frozenset[str] | None) -> None:
-    """Keep ``config`` and its :func:`rule_keys` among the last few (by identity: the entry holds the object)."""
+    """Keep ``config`` and its :func:`rule_keys` among the last few."""
     _RULES_READ.append((config, read))
     del _RULES_READ[:-8]
 
