@@ -23,7 +23,9 @@ the warm-up writes it), as in an installed package.
      solver alone to the latter is printed for each speed whose solver row was measured too (issue 14: within
      1.5).
   4. ``run-up``: ``pgsim simulate --profile examples/profile_runup.yaml --settle 0.5`` (400 -> 1200 r/min),
-     end to end.
+     end to end; ``steps`` the same with ``examples/profile_steps.yaml`` (speed steps, load steps and a torque
+     ramp in 0.25-s steps, 4.5 s) and ``speed trace`` with ``--speed-trace examples/speed_trace.csv`` (a measured
+     trace with its torque, 3 s): recorded s per CPU s.
 
 The last line printed is the claim, with the ratios current / baseline. Run with the venv python:
 
@@ -54,7 +56,12 @@ MEASUREMENTS = {
     "simulate 800": ("simulate", ["--set", "operating.sun_speed_rpm=800"]),
     "simulate 1234": ("simulate", ["--set", "operating.sun_speed_rpm=1234"]),
     "run-up": ("simulate", ["--profile", str(ROOT / "examples" / "profile_runup.yaml")]),
+    "steps": ("simulate", ["--profile", str(ROOT / "examples" / "profile_steps.yaml")]),
+    "speed trace": ("simulate", ["--speed-trace", str(ROOT / "examples" / "speed_trace.csv")]),
 }
+
+#: Recorded seconds of the measurements that follow a profile or speed trace (their own durations).
+PROFILE_S = {"run-up": 4.0, "steps": 4.5, "speed trace": 3.0}
 
 #: Recorded seconds of the short ``simulate`` run (the end-to-end figure; the long one is ``--long``).
 SHORT_S = 4.0
@@ -76,7 +83,7 @@ if kind == "solver":
     print(chunks * 1280 / sim.sample_rate / (time.process_time() - start))
 else:
     with tempfile.TemporaryDirectory() as folder:
-        span = [] if "--profile" in arg else ["--duration", repr(duration)]
+        span = [] if "--profile" in arg or "--speed-trace" in arg else ["--duration", repr(duration)]
         start = time.process_time()
         code = main(["simulate", "--preset", "paper", "--settle", "0.5", *span, *arg, "--out",
                      folder + "/bag", "--json"])
@@ -108,8 +115,8 @@ def _rates(name: str, times: dict[float, float]) -> tuple[float, float | None]:
     if kind == "solver":
         return times[0.0], times[0.0]
     short = times[SHORT_S]
-    if "--profile" in arg:
-        return 4.0 / short, None   # the run-up's 4 s recorded (examples/profile_runup.yaml)
+    if name in PROFILE_S:
+        return PROFILE_S[name] / short, None   # the profile's own duration recorded
     (long_s, long_cpu), = ((d, t) for d, t in times.items() if d != SHORT_S)
     return SHORT_S / short, (long_s - SHORT_S) / (long_cpu - short)
 
@@ -138,13 +145,13 @@ def main() -> int:
             for tree in (baseline, ROOT):   # each version's kernels compiled, maps (and TVMS pieces) cached first
                 measure(tree, "RK4 only")
                 for name in names:
-                    if MEASUREMENTS[name][0] == "simulate" and "--profile" not in MEASUREMENTS[name][1]:
+                    if MEASUREMENTS[name][0] == "simulate" and name not in PROFILE_S:
                         measure(tree, name, 0.1)
             print(f"{'':16s} {'baseline':>17s}   {'current':>17s}   current / baseline\n"
                   f"{'':16s} {'4 s':>8s} {'per s':>8s}   {'4 s':>8s} {'per s':>8s}   {'4 s':>6s} {'per s':>6s}")
             for name in names:
                 kind, arg = MEASUREMENTS[name]
-                durations = [0.0] if kind == "solver" else [SHORT_S] if "--profile" in arg else [SHORT_S, args.long]
+                durations = [0.0] if kind == "solver" else [SHORT_S] if name in PROFILE_S else [SHORT_S, args.long]
                 best: dict[str, dict[float, float]] = {"baseline": {}, "current": {}}
                 for _ in range(args.repeats):
                     for label, tree in (("baseline", baseline), ("current", ROOT)):

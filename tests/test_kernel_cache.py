@@ -1,9 +1,11 @@
-"""The disk cache of the resampling kernels (:func:`pg_sim_ros.simulation.map_cache.load_kernel`): a set-up reads
-the kernel and Farrow polynomials of its design bit for bit as designed, another design gets another file, a
-damaged file is ignored and replaced, ``PG_SIM_ROS_CACHE=off`` writes nothing.
+"""The disk cache of what a set-up derives besides the maps: the resampling kernels
+(:func:`pg_sim_ros.simulation.map_cache.load_kernel`) are read bit for bit as designed with their Farrow
+polynomials, another design gets another file, a damaged file is ignored and replaced, ``PG_SIM_ROS_CACHE=off``
+writes nothing; the largest mesh stiffnesses of the stiffness pieces are read back bit for bit, per pieces.
 
-Reference: :meth:`ResamplingKernel.design <pg_sim_ros.simulation.resampler.ResamplingKernel.design>` and
-:meth:`~pg_sim_ros.simulation.resampler.ResamplingKernel.polynomial` called directly.
+References: :meth:`ResamplingKernel.design <pg_sim_ros.simulation.resampler.ResamplingKernel.design>`,
+:meth:`~pg_sim_ros.simulation.resampler.ResamplingKernel.polynomial` and
+:meth:`PiecewiseStiffness.extremes <pg_sim_ros.gears.pieces.PiecewiseStiffness.extremes>` called directly.
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pg_sim_ros.config import resolve_config
+from pg_sim_ros.dynamics.model import DynamicModel
+from pg_sim_ros.gears.pieces import PiecewiseStiffness
 from pg_sim_ros.simulation import solver_setup
 from pg_sim_ros.simulation.resampler import ResamplingKernel
 from pg_sim_ros.simulation.sensors import group_delay
@@ -76,3 +81,25 @@ def test_cache_off_writes_no_kernel(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     _fresh()
     _assert_same(solver_setup._resampling(*DESIGNS[1]), _reference(DESIGNS[1]))
     assert not list(tmp_path.rglob("*"))
+
+
+def test_the_largest_mesh_stiffnesses_are_read_back_bit_for_bit(tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+                                                                 ) -> None:
+    monkeypatch.setenv("PG_SIM_ROS_CACHE", str(tmp_path))
+    models = [DynamicModel.from_values(resolve_config("paper", overrides={"operating.input_torque": torque}))
+              for torque in (20.0, 26.0)]
+    expected = [model.mesh_pieces.extremes()[1] for model in models]
+    assert not np.array_equal(*expected)
+    for model, k_max in zip(models, expected):
+        np.testing.assert_array_equal(solver_setup._stiffest(model.mesh_pieces), k_max)      # sampled, stored
+    assert len(list((tmp_path / "kmax").glob("*.npz"))) == 2
+
+    def refuse(self: PiecewiseStiffness, points: int = 64) -> None:
+        raise AssertionError("the extremes were sampled, not read")
+
+    monkeypatch.setattr(PiecewiseStiffness, "extremes", refuse)
+    for model, k_max in zip(reversed(models), reversed(expected)):
+        np.testing.assert_array_equal(solver_setup._stiffest(model.mesh_pieces), k_max)      # read
+    monkeypatch.undo()
+    monkeypatch.setenv("PG_SIM_ROS_CACHE", "off")
+    np.testing.assert_array_equal(solver_setup._stiffest(models[0].mesh_pieces), expected[0])

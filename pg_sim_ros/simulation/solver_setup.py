@@ -22,6 +22,7 @@ import functools
 import hashlib
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,8 +31,10 @@ from ..config import Config
 from ..dynamics.matrices import planet_slice
 from ..dynamics.model import DynamicModel
 from ..errors import ModelError
+from ..gears import pieces as piecewise
+from ..gears.pieces import PiecewiseStiffness
 from . import general, integrator
-from .map_cache import load_kernel, store_kernel
+from .map_cache import cache_folder, load_kernel, read_arrays, store_kernel, write_arrays
 from .resampler import ResamplingKernel
 from .sensors import SensorLayout, group_delay
 
@@ -56,13 +59,32 @@ def highest_natural_frequency(model: DynamicModel) -> float:
     if k_max is None:
         if len(_K_MAX) >= 32:
             _K_MAX.pop(next(iter(_K_MAX)))
-        k_max = _K_MAX[key] = pieces.extremes()[1]
+        k_max = _K_MAX[key] = _stiffest(pieces)
     stiffest = model.stiffness + (model.mesh_rows.T * k_max) @ model.mesh_rows
     scale = 1.0 / np.sqrt(model.mass)
     return float(math.sqrt(max(np.linalg.eigvalsh(scale[:, None] * stiffest * scale).max(), 0.0)))
 
 
 _K_MAX: dict[str, NDArray[np.float64]] = {}   # largest mesh stiffnesses (N/m) by stiffness pieces' digest
+
+
+def _stiffest(pieces: PiecewiseStiffness) -> NDArray[np.float64]:
+    """The largest stiffness of every mesh (N/m, ``pieces.extremes()``), kept in the disk cache (subfolder
+    ``kmax``, by the SHA-256 of the pieces and of :mod:`pg_sim_ros.gears.pieces`' source): every new load of a
+    profile or speed trace has new pieces, whose extremes take about 9 ms to sample."""
+    folder = cache_folder()
+    if folder is None:
+        return pieces.extremes()[1]
+    digest = hashlib.sha256(Path(piecewise.__file__).read_bytes())
+    for array in (pieces.breaks, pieces.coefficients):
+        digest.update(f"{array.dtype.str}{array.shape}".encode() + np.ascontiguousarray(array).tobytes())
+    key = digest.hexdigest()
+    stored = read_arrays(folder / "kmax" / f"{key}.npz", ("k_max",))
+    if stored is not None and stored["k_max"].shape == (pieces.coefficients.shape[0],):
+        return stored["k_max"]
+    k_max = pieces.extremes()[1]
+    write_arrays(folder / "kmax", key, {"k_max": k_max})
+    return k_max
 
 
 def kernel_system(model: DynamicModel, layout: SensorLayout, order: int, cutoff_hz: float, *,
