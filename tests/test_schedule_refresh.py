@@ -19,8 +19,10 @@ from pg_sim_ros import config as config_module
 from pg_sim_ros.config import resolve_config
 from pg_sim_ros.errors import ConfigError
 from pg_sim_ros.rules import check_rules
-from pg_sim_ros.simulation import integrator, solver, solver_setup
-from pg_sim_ros.simulation.solver import SPEED_KEY, Simulator, rule_keys
+from pg_sim_ros.simulation import changes as config_changes
+from pg_sim_ros.simulation import integrator, solver_setup
+from pg_sim_ros.simulation.changes import rule_keys
+from pg_sim_ros.simulation.solver import SPEED_KEY, Simulator
 
 RK4_ONLY = {"solver.table_memory_mb": 0}
 
@@ -57,15 +59,15 @@ def test_configurations_that_agree_on_the_rule_keys_share_them(monkeypatch: pyte
     def counted(values: Mapping[str, Any]) -> None:
         calls.append(1)
         check_rules(values)
-    monkeypatch.setattr(solver, "check_rules", counted)
-    monkeypatch.setattr(solver, "_RULES_READ", [])
+    monkeypatch.setattr(config_changes, "check_rules", counted)
+    monkeypatch.setattr(config_changes, "_RULES_READ", [])
     first = resolve_config("paper", overrides={SPEED_KEY: 611.0})
-    solver.updated_config(first, {SPEED_KEY: 612.0})
+    config_changes.updated_config(first, {SPEED_KEY: 612.0})
     assert len(calls) == 1
-    solver.updated_config(resolve_config("paper", overrides={SPEED_KEY: 613.0, "sensors.noise_seed": 5}),
+    config_changes.updated_config(resolve_config("paper", overrides={SPEED_KEY: 613.0, "sensors.noise_seed": 5}),
                           {SPEED_KEY: 614.0})           # another object, the same values where the rules read
     assert len(calls) == 1
-    solver.updated_config(resolve_config("paper", overrides={SPEED_KEY: 611.0, "fault.tooth": 3}),
+    config_changes.updated_config(resolve_config("paper", overrides={SPEED_KEY: 611.0, "fault.tooth": 3}),
                           {SPEED_KEY: 612.0})           # a value the rules read differs: found again
     assert len(calls) == 2
 
@@ -77,8 +79,8 @@ def _patch_rules(monkeypatch: pytest.MonkeyPatch, rule: Any) -> None:
         check_rules(values)
         rule(values)
     monkeypatch.setattr(config_module, "check_rules", rules)
-    monkeypatch.setattr(solver, "check_rules", rules)
-    monkeypatch.setattr(solver, "_RULES_READ", [])       # the keys the real rules read do not hold for these
+    monkeypatch.setattr(config_changes, "check_rules", rules)
+    monkeypatch.setattr(config_changes, "_RULES_READ", [])       # the keys the real rules read do not hold for these
 
 
 def _no_speed_band(values: Mapping[str, Any]) -> None:

@@ -66,7 +66,8 @@ from numpy.typing import ArrayLike, NDArray
 from ..config import SCHEMA, Config, read_yaml
 from ..errors import ConfigError
 from ..gears.faults import is_fault_key
-from .solver import SPEED_KEY, Simulator, updated_config
+from .changes import updated_config
+from .solver import SPEED_KEY, Simulator
 
 __all__ = ["TORQUE_KEY", "TRACE_COLUMNS", "OperatingProfile", "ProfileDriver", "Signal", "load_profile", "read_trace"]
 

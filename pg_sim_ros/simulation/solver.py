@@ -41,9 +41,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import SCHEMA, Config
-from ..rules import check_rules
 from ..dynamics.model import DynamicModel
 from ..gears.faults import FAULT_SLOTS
+from .changes import updated_config
 from .chunk import SimulationChunk
 from .engine import PointEngine, Segment, SimulationDiverged
 from .resampler import interpolate_cubic, resample
@@ -51,7 +51,7 @@ from .schedules import Motion, Ramp, SpeedSchedule
 from .sensors import noise_std
 from .solver_setup import DIVERGENCE_FACTOR, SolverSetup
 
-__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator", "rule_keys", "updated_config"]
+__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator"]
 
 SPEED_KEY = "operating.sun_speed_rpm"
 
@@ -60,85 +60,6 @@ TVMS_PREFIXES = ("gears.", "material.youngs_modulus", "material.poisson_ratio", 
                  "contact.", "roughness.", *(f"{slot}." for slot in FAULT_SLOTS), "wear.", "operating.input_torque",
                  "tvms.")
 _DEFAULTS = {p.key: p.default for p in SCHEMA}
-_PARAMETERS = {p.key: p for p in SCHEMA}
-
-
-class _ReadKeys(Mapping[str, Any]):
-    """A configuration's values that remember which keys were read (:func:`rule_keys`); iterating reads them
-    all."""
-
-    def __init__(self, values: Mapping[str, Any]) -> None:
-        self._values = values
-        self.read: set[str] = set()
-        self.iterated = False
-
-    def __getitem__(self, key: str) -> Any:
-        self.read.add(key)
-        return self._values[key]
-
-    def __iter__(self) -> Any:
-        self.iterated = True
-        return iter(self._values)
-
-    def __len__(self) -> int:
-        self.iterated = True
-        return len(self._values)
-
-
-def rule_keys(config: Config) -> frozenset[str] | None:
-    """The keys the cross-parameter rules (:func:`pg_sim_ros.rules.check_rules`) read to accept ``config``, or
-    None if they read all of them (they iterated over the mapping).
-
-    The rules are a function of the values they read: a configuration that differs from ``config`` only in
-    keys outside this set passes them too, and they read the same keys of it (the same branches are taken), so
-    its set is the same. A speed schedule changes the sun speed at every refresh (every 40 ms), which the rules
-    do not read: each refresh then checks the speed against its own parameter's range only
-    (:func:`updated_config`), instead of every rule again (2 ms each on the paper set with a pit)."""
-    reads = _ReadKeys(config)
-    check_rules(reads)
-    return None if reads.iterated else frozenset(reads.read)
-
-
-def updated_config(base: Config, changes: Mapping[str, Any]) -> tuple[Config, frozenset[str]]:
-    """``base`` with ``changes`` (:meth:`Config.updated <pg_sim_ros.config.Config.updated>`) and the keys whose
-    values differ.
-
-    Changes of keys the cross-parameter rules of ``base`` do not read (:func:`rule_keys`; e.g. the sun speed
-    and the input torque), other than the roughness keys (whose preset ``Config.updated`` reconciles), are
-    checked against their own parameters' rules only: the same configuration, or the same
-    :class:`~pg_sim_ros.errors.ConfigError`. The rule keys are found once for the configurations that agree on
-    them (:func:`_known_rule_keys`)."""
-    if changes and all(k in _PARAMETERS and not k.startswith("roughness.") for k in changes):
-        read = _known_rule_keys(base)
-        if read is not None and read.isdisjoint(changes):
-            values = dict(base)
-            for key, raw in changes.items():
-                values[key] = _PARAMETERS[key].coerce(raw)
-            config = Config(values)
-            _remember_rules(config, read)          # the same keys decide the rules for it (rule_keys)
-            return config, frozenset(k for k in changes if values[k] != base[k])
-    config = base.updated(changes)
-    return config, frozenset(k for k in config if config[k] != base[k])
-
-
-def _known_rule_keys(config: Config) -> frozenset[str] | None:
-    """:func:`rule_keys` of ``config``: those of a recent configuration that has the same values at them (the
-    rules then take the same branches, :func:`rule_keys`), else found and remembered."""
-    for known, read in reversed(_RULES_READ):
-        if known is config or (read is not None and all(config[k] == known[k] for k in read)):
-            return read
-    read = rule_keys(config)
-    _remember_rules(config, read)
-    return read
-
-
-def _remember_rules(config: Config, read: frozenset[str] | None) -> None:
-    """Keep ``config`` and its :func:`rule_keys` among the last few."""
-    _RULES_READ.append((config, read))
-    del _RULES_READ[:-8]
-
-
-_RULES_READ: list[tuple[Config, frozenset[str] | None]] = []   # recent configurations and their rule_keys
 
 
 @dataclass(frozen=True)
