@@ -1,7 +1,8 @@
 """The disk cache of what a set-up derives besides the maps: the resampling kernels
 (:func:`pg_sim_ros.simulation.map_cache.load_kernel`) are read bit for bit as designed with their Farrow
 polynomials, another design gets another file, a damaged file is ignored and replaced, ``PG_SIM_ROS_CACHE=off``
-writes nothing; the largest mesh stiffnesses of the stiffness pieces are read back bit for bit, per pieces.
+writes nothing, the subfolder keeps its own size bound; the largest mesh stiffnesses of the stiffness pieces are
+read back bit for bit, per pieces.
 
 References: :meth:`ResamplingKernel.design <pg_sim_ros.simulation.resampler.ResamplingKernel.design>`,
 :meth:`~pg_sim_ros.simulation.resampler.ResamplingKernel.polynomial` and
@@ -10,6 +11,7 @@ References: :meth:`ResamplingKernel.design <pg_sim_ros.simulation.resampler.Resa
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +20,7 @@ import pytest
 from pg_sim_ros.config import resolve_config
 from pg_sim_ros.dynamics.model import DynamicModel
 from pg_sim_ros.gears.pieces import PiecewiseStiffness
-from pg_sim_ros.simulation import solver_setup
+from pg_sim_ros.simulation import map_cache, solver_setup
 from pg_sim_ros.simulation.resampler import ResamplingKernel
 from pg_sim_ros.simulation.sensors import group_delay
 
@@ -103,3 +105,14 @@ def test_the_largest_mesh_stiffnesses_are_read_back_bit_for_bit(tmp_path: Path, 
     monkeypatch.undo()
     monkeypatch.setenv("PG_SIM_ROS_CACHE", "off")
     np.testing.assert_array_equal(solver_setup._stiffest(models[0].mesh_pieces), expected[0])
+
+
+def test_the_kernels_subfolder_keeps_its_own_bound(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("PG_SIM_ROS_CACHE", str(tmp_path))
+    _fresh()
+    solver_setup._resampling(*DESIGNS[0])
+    (first,) = (tmp_path / "kernels").glob("*.npz")
+    os.utime(first, (1.0e9, 1.0e9))                                   # the least recently used
+    monkeypatch.setattr(map_cache, "MAX_SMALL_BYTES", int(1.5 * first.stat().st_size))
+    solver_setup._resampling(*DESIGNS[1])
+    assert len(list((tmp_path / "kernels").glob("*.npz"))) == 1 and not first.exists()

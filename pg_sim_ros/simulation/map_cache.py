@@ -14,7 +14,8 @@ needs three of them (the grids of its start and end speeds and the time grid), r
 Where: ``$PG_SIM_ROS_CACHE`` if set (``off`` disables the cache), else ``$XDG_CACHE_HOME/pg_sim_ros/maps``
 (``~/.cache/pg_sim_ros/maps``). Files are written atomically (a temporary name, then a rename), so concurrent
 writers (sweep workers) and a crash leave either a whole file or none; a file that does not read is ignored
-and rebuilt. The cache keeps the most recently used files up to :data:`MAX_CACHE_BYTES`.
+and rebuilt. The cache keeps the most recently used files up to :data:`MAX_CACHE_BYTES` (the subfolders of
+small derived values up to :data:`MAX_SMALL_BYTES` each).
 """
 
 from __future__ import annotations
@@ -30,11 +31,13 @@ from numpy.typing import NDArray
 from . import integrator, resampler
 from .resampler import ResamplingKernel
 
-__all__ = ["MAX_CACHE_BYTES", "cache_folder", "load_kernel", "load_maps", "map_key", "read_arrays", "store_kernel",
-           "store_maps", "write_arrays"]
+__all__ = ["MAX_CACHE_BYTES", "MAX_SMALL_BYTES", "cache_folder", "load_kernel", "load_maps", "map_key",
+           "read_arrays", "store_kernel", "store_maps", "write_arrays"]
 
 #: Bytes the cache may hold; the least recently used files go beyond it.
 MAX_CACHE_BYTES = 2 << 30
+#: Bytes each subfolder of small derived values (``kernels``, ``kmax``) may hold.
+MAX_SMALL_BYTES = 256 << 20
 _NAMES = ("phi", "g", "obs_p", "obs_p_g", "obs_s", "obs_s_g")
 
 
@@ -90,16 +93,17 @@ def read_arrays(path: Path, names: tuple[str, ...]) -> dict[str, NDArray[np.gene
     return arrays
 
 
-def write_arrays(folder: Path, key: str, arrays: dict[str, NDArray[np.generic]]) -> None:
+def write_arrays(folder: Path, key: str, arrays: dict[str, NDArray[np.generic]], limit: int = MAX_CACHE_BYTES
+                 ) -> None:
     """Write ``arrays`` to ``folder/key.npz`` atomically (a temporary name, then a rename) and keep the folder
-    within :data:`MAX_CACHE_BYTES`; a folder that cannot be written is skipped."""
+    within ``limit`` bytes; a folder that cannot be written is skipped."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(prefix=".cache-", suffix=".npz", dir=folder)
         with os.fdopen(handle, "wb") as stream:
             np.savez(stream, **arrays)
         os.replace(temporary, folder / f"{key}.npz")
-        _prune(folder)
+        _prune(folder, limit)
     except OSError:
         return
 
@@ -123,7 +127,7 @@ def store_kernel(design: tuple[float, ...], kernel: ResamplingKernel, farrow: ND
     path = _kernel_path(design)
     if path is not None:
         arrays = {name: np.asarray(getattr(kernel, name)) for name in _KERNEL_NAMES if name != "farrow"}
-        write_arrays(path.parent, path.stem, {**arrays, "farrow": farrow})
+        write_arrays(path.parent, path.stem, {**arrays, "farrow": farrow}, MAX_SMALL_BYTES)
 
 
 def _kernel_path(design: tuple[float, ...]) -> Path | None:
@@ -139,11 +143,11 @@ def _kernel_path(design: tuple[float, ...]) -> Path | None:
 _KERNEL_NAMES = ("half", "beta", "delay", "attenuation_db", "sample_rate", "table", "density", "farrow")
 
 
-def _prune(folder: Path) -> None:
-    """Delete the least recently used files beyond :data:`MAX_CACHE_BYTES`."""
+def _prune(folder: Path, limit: int = MAX_CACHE_BYTES) -> None:
+    """Delete the least recently used files beyond ``limit`` bytes."""
     files = sorted(folder.glob("*.npz"), key=lambda p: p.stat().st_mtime, reverse=True)
     total = 0
     for path in files:
         total += path.stat().st_size
-        if total > MAX_CACHE_BYTES:
+        if total > limit:
             path.unlink(missing_ok=True)

@@ -34,7 +34,7 @@ from ..errors import ModelError
 from ..gears import pieces as piecewise
 from ..gears.pieces import PiecewiseStiffness
 from . import general, integrator
-from .map_cache import cache_folder, load_kernel, read_arrays, store_kernel, write_arrays
+from .map_cache import MAX_SMALL_BYTES, cache_folder, load_kernel, read_arrays, store_kernel, write_arrays
 from .resampler import ResamplingKernel
 from .sensors import SensorLayout, group_delay
 
@@ -83,7 +83,7 @@ def _stiffest(pieces: PiecewiseStiffness) -> NDArray[np.float64]:
     if stored is not None and stored["k_max"].shape == (pieces.coefficients.shape[0],):
         return stored["k_max"]
     k_max = pieces.extremes()[1]
-    write_arrays(folder / "kmax", key, {"k_max": k_max})
+    write_arrays(folder / "kmax", key, {"k_max": k_max}, MAX_SMALL_BYTES)
     return k_max
 
 
