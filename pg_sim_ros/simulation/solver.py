@@ -43,6 +43,7 @@ from numpy.typing import NDArray
 from ..config import SCHEMA, Config
 from ..dynamics.model import DynamicModel
 from ..gears.faults import FAULT_SLOTS
+from .changes import updated_config
 from .chunk import SimulationChunk
 from .engine import PointEngine, Segment, SimulationDiverged
 from .resampler import interpolate_cubic, resample
@@ -220,6 +221,8 @@ class Simulator:
             take = min(remaining, until - self._delivered)
             parts.append(self._deliver(take, record_state))
             remaining -= take
+        if len(parts) == 1:              # one piece (no ramp step or refresh inside): nothing to join
+            return parts[0]
         return SimulationChunk.concatenate(parts) if parts else self._deliver(0, record_state)
 
     def _apply_due(self) -> int:
@@ -469,7 +472,7 @@ class Simulator:
         if interval < 1:
             raise ValueError(f"follow_speed interval = {interval} must be >= 1 sample")
         for value in (rpm.min(), rpm.max()):
-            self._config.updated({SPEED_KEY: float(value)})
+            self._updated({SPEED_KEY: float(value)})
         self._ramp = None
         self._schedule = SpeedSchedule(samples=self._delivered + np.round(t * self.sample_rate).astype(np.int64),
                                        hz=rpm / 60.0, sample_rate=self.sample_rate, interval=interval,
@@ -491,8 +494,7 @@ class Simulator:
         """:meth:`prepare` with the nominal sun acceleration (rad/s^2) of the new set-up; the TVMS are kept
         unless the change touches what they depend on. A set-up with an acceleration, or for a run that records
         its state, is on the time grid."""
-        config = self._config.updated(changes)
-        touched = frozenset(k for k in config if config[k] != self._config[k])
+        config, touched = self._updated(changes)
         angle_grid = sun_acceleration == 0.0 and not self._recording
         if not touched and sun_acceleration == self.sun_acceleration and angle_grid == self._setup.angle_grid:
             return PreparedChange(base=self._config, config=config, touched=touched, model=None, setup=None)
@@ -502,6 +504,10 @@ class Simulator:
             model = DynamicModel.from_values(config, self._model.tables if reuse else None)
         return PreparedChange(base=self._config, config=config, touched=touched, model=model,
                               setup=SolverSetup.build(config, model, sun_acceleration, angle_grid=angle_grid))
+
+    def _updated(self, changes: Mapping[str, Any]) -> tuple[Config, frozenset[str]]:
+        """:func:`updated_config` of the configuration in force."""
+        return updated_config(self._config, changes)
 
     def apply(self, prepared: PreparedChange, *, speed: tuple[float, float] | None = None) -> Config:
         """Put a change from :meth:`prepare` in force at the next sample (second phase of :meth:`update`);

@@ -22,6 +22,7 @@ import functools
 import hashlib
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,7 +31,10 @@ from ..config import Config
 from ..dynamics.matrices import planet_slice
 from ..dynamics.model import DynamicModel
 from ..errors import ModelError
+from ..gears import pieces as piecewise
+from ..gears.pieces import PiecewiseStiffness
 from . import general, integrator
+from .map_cache import MAX_SMALL_BYTES, cache_folder, load_kernel, read_arrays, store_kernel, write_arrays
 from .resampler import ResamplingKernel
 from .sensors import SensorLayout, group_delay
 
@@ -55,13 +59,32 @@ def highest_natural_frequency(model: DynamicModel) -> float:
     if k_max is None:
         if len(_K_MAX) >= 32:
             _K_MAX.pop(next(iter(_K_MAX)))
-        k_max = _K_MAX[key] = pieces.extremes()[1]
+        k_max = _K_MAX[key] = _stiffest(pieces)
     stiffest = model.stiffness + (model.mesh_rows.T * k_max) @ model.mesh_rows
     scale = 1.0 / np.sqrt(model.mass)
     return float(math.sqrt(max(np.linalg.eigvalsh(scale[:, None] * stiffest * scale).max(), 0.0)))
 
 
 _K_MAX: dict[str, NDArray[np.float64]] = {}   # largest mesh stiffnesses (N/m) by stiffness pieces' digest
+
+
+def _stiffest(pieces: PiecewiseStiffness) -> NDArray[np.float64]:
+    """The largest stiffness of every mesh (N/m, ``pieces.extremes()``), kept in the disk cache (subfolder
+    ``kmax``, by the SHA-256 of the pieces and of :mod:`pg_sim_ros.gears.pieces`' source): every new load of a
+    profile or speed trace has new pieces, whose extremes take about 9 ms to sample."""
+    folder = cache_folder()
+    if folder is None:
+        return pieces.extremes()[1]
+    digest = hashlib.sha256(Path(piecewise.__file__).read_bytes())
+    for array in (pieces.breaks, pieces.coefficients):
+        digest.update(f"{array.dtype.str}{array.shape}".encode() + np.ascontiguousarray(array).tobytes())
+    key = digest.hexdigest()
+    stored = read_arrays(folder / "kmax" / f"{key}.npz", ("k_max",))
+    if stored is not None and stored["k_max"].shape == (pieces.coefficients.shape[0],):
+        return stored["k_max"]
+    k_max = pieces.extremes()[1]
+    write_arrays(folder / "kmax", key, {"k_max": k_max}, MAX_SMALL_BYTES)
+    return k_max
 
 
 def kernel_system(model: DynamicModel, layout: SensorLayout, order: int, cutoff_hz: float, *,
@@ -88,7 +111,7 @@ def kernel_system(model: DynamicModel, layout: SensorLayout, order: int, cutoff_
     none = np.zeros((0, *pieces.coefficients.shape[1:]))
     wear = (none, none) if model.wear_pieces is None else \
         (model.wear_pieces.coefficients, model.wear_pieces.derivative().coefficients)
-    lookup, lookup_scale = integrator.piece_lookup(pieces.breaks)
+    lookup, lookup_scale = _piece_lookup(pieces.breaks)
     sections = order // 2
     q = np.array([1.0 / (2.0 * math.cos((2 * k + 1) * math.pi / (2 * order))) for k in range(sections)])
     return integrator.KernelSystem(
@@ -102,6 +125,22 @@ def kernel_system(model: DynamicModel, layout: SensorLayout, order: int, cutoff_
         phase_cos=np.cos(model.error_phase), zp=float(model.geometry.planet.teeth), rate=model.planet_rate,
         prim_acc=prim_acc, prim_force=prim_force, prim_off=prim_off,
         f_w0=np.full(sections, 2.0 * math.pi * cutoff_hz), f_iq=1.0 / q)
+
+
+def _piece_lookup(breaks: NDArray[np.float64]) -> tuple[NDArray[np.int64], float]:
+    """:func:`pg_sim_ros.simulation.integrator.piece_lookup` of ``breaks``, remembered by their values: a speed
+    schedule builds a set-up at every refresh with the same stiffness pieces (0.36 ms each on the paper set).
+    The array returned is shared (the kernels only read it; a read-only flag would change their signature)."""
+    key = breaks.tobytes()
+    found = _LOOKUPS.get(key)
+    if found is None:
+        if len(_LOOKUPS) >= 32:
+            _LOOKUPS.pop(next(iter(_LOOKUPS)))
+        found = _LOOKUPS[key] = integrator.piece_lookup(breaks)
+    return found
+
+
+_LOOKUPS: dict[bytes, tuple[NDArray[np.int64], float]] = {}   # piece_lookup by the breaks' bytes
 
 
 def _primitives(model: DynamicModel, layout: SensorLayout) -> tuple[NDArray[np.int64], NDArray[np.int64],
@@ -209,10 +248,10 @@ class SolverSetup:
                               n + model.coordinate_index("sun", 2), n + model.coordinate_index("carrier", 2)],
                              dtype=np.int64)
         design = (sample_rate, float(cfg["solver.alias_rejection_db"]), group_delay(order, cutoff), round(ratio, 6))
-        kernel = _kernel(*design)
+        kernel, farrow = _resampling(*design, dt * sample_rate)
         return cls(layout=layout, sample_rate=sample_rate, angle_grid=angle_grid, points_per_mesh=per_mesh,
                    per_sample=oversampling, dtheta=dtheta, dt=dt, steps=steps, omega_max=omega_max,
-                   system=system, size=size, kernel=kernel, farrow=_farrow(*design, dt * sample_rate),
+                   system=system, size=size, kernel=kernel, farrow=farrow,
                    threshold=float(cfg["solver.contact_margin"]) * model.static_deflection,
                    limit=DIVERGENCE_FACTOR * np.abs(model.mesh_rows @ model.static_state) + model.half_backlash,
                    block=block, stride=stride, revolution=revolution, map_of_block=map_of_block,
@@ -296,7 +335,16 @@ def _kernel(sample_rate: float, attenuation_db: float, delay: float, ratio: floa
 
 
 @functools.lru_cache(maxsize=32)
-def _farrow(sample_rate: float, attenuation_db: float, delay: float, ratio: float, spacing: float
-            ) -> NDArray[np.float64]:
-    """The resampler's polynomials for points ``spacing`` output samples apart (one fit per design and spacing)."""
-    return _kernel(sample_rate, attenuation_db, delay, ratio).polynomial(spacing)
+def _resampling(sample_rate: float, attenuation_db: float, delay: float, ratio: float, spacing: float
+                ) -> tuple[ResamplingKernel, NDArray[np.float64]]:
+    """The kernel of a design and the resampler's polynomials for points ``spacing`` output samples apart (one fit
+    per design and spacing): read from the disk cache (:func:`~pg_sim_ros.simulation.map_cache.load_kernel`), or
+    designed and fitted, and stored."""
+    design = (sample_rate, attenuation_db, delay, ratio, spacing)
+    stored = load_kernel(design)
+    if stored is not None:
+        return stored
+    kernel = _kernel(sample_rate, attenuation_db, delay, ratio)
+    farrow = kernel.polynomial(spacing)
+    store_kernel(design, kernel, farrow)
+    return kernel, farrow
