@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import os
-import tempfile
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -77,38 +75,26 @@ def pieces_file(model: Any) -> Path | None:
 def load_pieces(model: Any, names: list[str]) -> dict[str, PiecewiseStiffness] | None:
     """The pieces ``names`` stored for ``model``, or None when the cache is off, has no whole file for it or the
     file lacks one of them."""
+    from ..simulation.map_cache import read_arrays
+
     path = pieces_file(model)
-    if path is None:
+    parts = tuple(f"{name}.{part}" for name in names for part in _PARTS)
+    stored = None if path is None else read_arrays(path, parts)
+    if stored is None:
         return None
-    try:
-        with np.load(path) as stored:
-            out = {name: PiecewiseStiffness(breaks=np.ascontiguousarray(stored[f"{name}.breaks"]),
-                                            coefficients=np.ascontiguousarray(stored[f"{name}.coefficients"]))
-                   for name in names}
-        os.utime(path)                       # recently used
-    except (OSError, ValueError, KeyError, EOFError):
-        return None
-    return out
+    return {name: PiecewiseStiffness(breaks=stored[f"{name}.breaks"], coefficients=stored[f"{name}.coefficients"])
+            for name in names}
 
 
 def store_pieces(model: Any, named: dict[str, PiecewiseStiffness]) -> None:
     """Store the pieces ``named`` of ``model`` (atomically; a cache that is off or cannot be written is skipped) and
-    keep the folder within its size bound."""
-    from ..simulation.map_cache import _prune
+    keep the folder within its size bound (:func:`~pg_sim_ros.simulation.map_cache.write_arrays`)."""
+    from ..simulation.map_cache import write_arrays
 
     path = pieces_file(model)
-    if path is None:
-        return
-    arrays = {f"{name}.{part}": getattr(p, part) for name, p in named.items() for part in ("breaks", "coefficients")}
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=".tvms-", suffix=".npz", dir=path.parent)
-    except OSError:
-        return
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            np.savez(stream, **arrays)
-        os.replace(temporary, path)
-        _prune(path.parent)
-    except OSError:
-        Path(temporary).unlink(missing_ok=True)   # a failed write leaves nothing behind
+    if path is not None:
+        write_arrays(path.parent, path.stem,
+                     {f"{name}.{part}": getattr(p, part) for name, p in named.items() for part in _PARTS})
+
+
+_PARTS = ("breaks", "coefficients")

@@ -96,16 +96,19 @@ def read_arrays(path: Path, names: tuple[str, ...]) -> dict[str, NDArray[np.gene
 def write_arrays(folder: Path, key: str, arrays: dict[str, NDArray[np.generic]], limit: int = MAX_CACHE_BYTES
                  ) -> None:
     """Write ``arrays`` to ``folder/key.npz`` atomically (a temporary name, then a rename) and keep the folder
-    within ``limit`` bytes; a folder that cannot be written is skipped."""
+    within ``limit`` bytes; a folder that cannot be written is skipped, and a write that fails leaves nothing."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
         handle, temporary = tempfile.mkstemp(prefix=".cache-", suffix=".npz", dir=folder)
+    except OSError:
+        return
+    try:
         with os.fdopen(handle, "wb") as stream:
             np.savez(stream, **arrays)
         os.replace(temporary, folder / f"{key}.npz")
         _prune(folder, limit)
     except OSError:
-        return
+        Path(temporary).unlink(missing_ok=True)   # a failed write leaves nothing behind
 
 
 def load_kernel(design: tuple[float, ...]) -> tuple[ResamplingKernel, NDArray[np.float64]] | None:
