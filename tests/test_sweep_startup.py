@@ -42,6 +42,9 @@ def test_the_parent_loads_a_spec_and_its_cases_without_numba_or_scipy(tmp_path: 
         tasks = [CaseTask(c.case_id, spec.base, c.overrides, spec.duration, spec.settle, "bag", "/nonexistent")
                  for c in spec.cases()]
         assert len(tasks) == 2
+        from pg_sim_ros.apps.sweep.case import tables_key
+        keys = set(map(tables_key, tasks))
+        assert len(keys) == 2                            # the dispatch's grouping by TVMS tables
     """)
     assert "pg_sim_ros.apps.sweep.runner" in modules     # the check itself ran
     assert heavy(modules) == []

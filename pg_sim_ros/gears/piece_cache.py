@@ -18,12 +18,12 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import importlib.metadata
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy
 
 from .pieces import PiecewiseStiffness
 
@@ -51,7 +51,8 @@ def fingerprint(value: Any) -> str:
 @cache
 def _source_digest() -> bytes:
     """SHA-256 of this package's sources and the numpy and scipy versions (what else the pieces depend on)."""
-    digest = hashlib.sha256(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
+    scipy_version = importlib.metadata.version("scipy")   # without importing scipy (the sweep's parent needs none)
+    digest = hashlib.sha256(f"numpy {np.__version__} scipy {scipy_version}".encode())
     for path in sorted(Path(__file__).parent.glob("*.py")):
         digest.update(path.name.encode() + b"\0" + path.read_bytes())
     return digest.digest()

@@ -52,10 +52,16 @@ from .geometry import Mesh, PlanetaryGeometry
 from .piece_cache import load_pieces, store_pieces
 from .pieces import PiecewiseStiffness
 from .tables import MeshName, MeshStiffnessTables
-from .faults import ToothDamage, ToothFault, tooth_faults
+from .faults import FAULT_SLOTS, ToothDamage, ToothFault, tooth_faults
 from .tooth import Method, tooth_compliance
 
-__all__ = ["MeshModel", "MeshStiffnessTables", "mesh_stiffness_tables"]
+__all__ = ["TVMS_PREFIXES", "MeshModel", "MeshStiffnessTables", "mesh_stiffness_tables"]
+
+#: Prefixes of the configuration keys on which the TVMS tables depend (:func:`mesh_stiffness_tables` reads no
+#: other; a change elsewhere keeps the tables).
+TVMS_PREFIXES = ("gears.", "material.youngs_modulus", "material.poisson_ratio", "material.yield_strength",
+                 "contact.", "roughness.", *(f"{slot}." for slot in FAULT_SLOTS), "wear.", "operating.input_torque",
+                 "tvms.")
 
 _FIXED_POINT_TOLERANCE = 1e-10
 _FIXED_POINT_MAX_ITERATIONS = 50

@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from ..config import SCHEMA, Config
 from ..dynamics.model import DynamicModel
-from ..gears.faults import FAULT_SLOTS
+from ..gears.stiffness import TVMS_PREFIXES
 from .changes import updated_config
 from .chunk import SimulationChunk
 from .engine import PointEngine, Segment, SimulationDiverged
@@ -51,14 +51,10 @@ from .schedules import Motion, Ramp, SpeedSchedule
 from .sensors import noise_std
 from .solver_setup import DIVERGENCE_FACTOR, SolverSetup
 
-__all__ = ["TVMS_PREFIXES", "PreparedChange", "SimulationDiverged", "Simulator"]
+__all__ = ["PreparedChange", "SimulationDiverged", "Simulator"]
 
 SPEED_KEY = "operating.sun_speed_rpm"
 
-#: Prefixes of the configuration keys on which the TVMS tables depend (a change elsewhere keeps the tables).
-TVMS_PREFIXES = ("gears.", "material.youngs_modulus", "material.poisson_ratio", "material.yield_strength",
-                 "contact.", "roughness.", *(f"{slot}." for slot in FAULT_SLOTS), "wear.", "operating.input_torque",
-                 "tvms.")
 _DEFAULTS = {p.key: p.default for p in SCHEMA}
 
 

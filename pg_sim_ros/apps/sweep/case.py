@@ -242,7 +242,7 @@ def _start_values(task: CaseTask, config: Config) -> Config:
 
 
 def _values_key(values: Config) -> str:
-    from ...simulation.solver import TVMS_PREFIXES
+    from ...gears.stiffness import TVMS_PREFIXES
 
     return repr(sorted((k, v) for k, v in values.items() if k.startswith(TVMS_PREFIXES)))
 
