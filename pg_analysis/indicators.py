@@ -42,8 +42,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from .features import _fm0, _peak_amplitude, _split, _standardised_moments, na4, rms
 
-__all__ = ["USABLE_BANDWIDTH", "GearSignals", "check_band", "gear_signals", "gear_signals_of", "na4_star", "nb4", "sideband_level_factor",
-           "tsa_indicators"]
+__all__ = ["USABLE_BANDWIDTH", "GearSignals", "check_band", "gear_signals", "gear_signals_of", "na4_star", "nb4",
+           "sideband_level_factor", "tsa_indicators"]
 
 USABLE_BANDWIDTH = 1.0 / 2.56
 """Usable bandwidth of a record as a fraction of its sample rate, fs / 2.56: the convention of FFT analysers and
