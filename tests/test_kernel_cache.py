@@ -116,3 +116,17 @@ def test_the_kernels_subfolder_keeps_its_own_bound(tmp_path: Path, monkeypatch: 
     monkeypatch.setattr(map_cache, "MAX_SMALL_BYTES", int(1.5 * first.stat().st_size))
     solver_setup._resampling(*DESIGNS[1])
     assert len(list((tmp_path / "kernels").glob("*.npz"))) == 1 and not first.exists()
+
+
+def test_pruning_spares_another_writers_file_in_progress(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A sweep's workers share the cache: a temporary file still being written (old, larger than the bound) is
+    not another entry to prune, while a whole file beyond the bound still goes."""
+    in_progress = tmp_path / ".cache-other-writer.npz"
+    in_progress.write_bytes(b"\0" * 4096)
+    os.utime(in_progress, (1.0e9, 1.0e9))
+    old = tmp_path / ("0" * 64 + ".npz")
+    map_cache.write_arrays(tmp_path, old.stem, {"a": np.zeros(64)})
+    os.utime(old, (1.0e9, 1.0e9))
+    map_cache.write_arrays(tmp_path, "1" * 64, {"a": np.ones(64)}, limit=int(1.5 * old.stat().st_size))
+    assert in_progress.exists() and in_progress.stat().st_size == 4096
+    assert not old.exists() and (tmp_path / ("1" * 64 + ".npz")).exists()

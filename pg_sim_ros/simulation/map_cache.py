@@ -39,6 +39,8 @@ MAX_CACHE_BYTES = 2 << 30
 #: Bytes each subfolder of small derived values (``kernels``, ``kmax``) may hold.
 MAX_SMALL_BYTES = 256 << 20
 _NAMES = ("phi", "g", "obs_p", "obs_p_g", "obs_s", "obs_s_g")
+#: Name prefix of a file being written (renamed to its key when whole).
+_TEMPORARY = ".cache-"
 
 
 def cache_folder() -> Path | None:
@@ -99,7 +101,7 @@ def write_arrays(folder: Path, key: str, arrays: dict[str, NDArray[np.generic]],
     within ``limit`` bytes; a folder that cannot be written is skipped, and a write that fails leaves nothing."""
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        handle, temporary = tempfile.mkstemp(prefix=".cache-", suffix=".npz", dir=folder)
+        handle, temporary = tempfile.mkstemp(prefix=_TEMPORARY, suffix=".npz", dir=folder)
     except OSError:
         return
     try:
@@ -147,10 +149,21 @@ _KERNEL_NAMES = ("half", "beta", "delay", "attenuation_db", "sample_rate", "tabl
 
 
 def _prune(folder: Path, limit: int = MAX_CACHE_BYTES) -> None:
-    """Delete the least recently used files beyond ``limit`` bytes."""
-    files = sorted(folder.glob("*.npz"), key=lambda p: p.stat().st_mtime, reverse=True)
+    """Delete the least recently used files beyond ``limit`` bytes.
+
+    Only whole files count: another writer's temporary file (:data:`_TEMPORARY` prefix, still being written)
+    is neither counted nor deleted, and a file that another process removes meanwhile is passed over."""
+    files = []
+    for path in folder.glob("*.npz"):
+        if path.name.startswith(_TEMPORARY):
+            continue
+        try:
+            status = path.stat()
+        except FileNotFoundError:
+            continue
+        files.append((status.st_mtime, status.st_size, path))
     total = 0
-    for path in files:
-        total += path.stat().st_size
+    for _, size, path in sorted(files, key=lambda entry: entry[0], reverse=True):
+        total += size
         if total > limit:
             path.unlink(missing_ok=True)
