@@ -51,7 +51,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,6 +75,7 @@ from .matrices import (
     planet_slice,
     support_stiffness_matrix,
 )
+from .reads import ReadMemo
 
 __all__ = ["DynamicModel", "MESHES", "linear_parameters", "mean_mesh_stiffness"]
 
@@ -161,33 +162,21 @@ class DynamicModel:
             When the static equilibrium leaves a mesh out of contact (load too small for the transmission
             error, or a negative-definite support).
         """
-        geometry = PlanetaryGeometry.from_values(values)
-        kinematics = PlanetaryKinematics.from_values(values)
         if tables is None:
             tables = mesh_stiffness_tables(values)
+        frame = _FRAMES(values, tables)
+        kinematics = PlanetaryKinematics.from_values(values)
+        geometry, params, mesh_rows, mass = frame.geometry, frame.params, frame.mesh_rows, frame.mass
         count = geometry.planet_count
-        coefficients = tables.pieces.coefficients.copy()
-        means = mean_mesh_stiffness(values, tables)
-        for i, mesh in enumerate(MESHES):
-            if float(values[f"mesh.{mesh}.stiffness"]):
-                rows = slice(i * count, (i + 1) * count)
-                coefficients[rows] = 0.0
-                coefficients[rows, :, 0] = means[i]
-        pieces = PiecewiseStiffness(breaks=tables.pieces.breaks, coefficients=coefficients)
-        params = lumped_parameters(geometry, values, means[0], means[1])
-        sun_rows, ring_rows = mesh_deflection_vectors(params)
-        mesh_rows = np.vstack([sun_rows, ring_rows])
-        mass = np.diag(mass_matrix(params)).copy()
         omega_c = 2.0 * math.pi * kinematics.carrier_hz
 
-        support = support_stiffness_matrix(params)
-        stiffness = support - omega_c**2 * centripetal_matrix(params)
+        stiffness = frame.support - omega_c**2 * frame.centripetal
         # the planets' centrifugal preload on their pins turns with the carrier: a geometric stiffness on u_c
         # that keeps the rigid-body rotation a zero mode (see the module notes)
         k_p, m_p = params.planet.bearing_stiffness, params.planet.mass
         carrier_u = body_slice("carrier").start + 2
         stiffness[carrier_u, carrier_u] += count * k_p * m_p * omega_c**2 / (k_p - m_p * omega_c**2)
-        rigid = _rigid_mode(stiffness + (mesh_rows.T * np.repeat(means, count)) @ mesh_rows, params)
+        rigid = _rigid_mode(stiffness + frame.mesh_stiffness, params)
         inertia = float(rigid @ (mass * rigid))
         sun_u = body_slice("sun").start + 2
         r_sun = params.sun.base_radius
@@ -196,20 +185,12 @@ class DynamicModel:
         force[sun_u] = torque / r_sun
         force[carrier_u] = -force[sun_u] * rigid[sun_u] / rigid[carrier_u]  # balances T_in in the rigid mode
 
-        damping = _support_damping(params, float(values["bodies.support_damping_ratio"]))
+        damping = frame.support_damping.copy()
         damping[sun_u, sun_u] += inertia / (float(values["operating.speed_control_time"]) * r_sun**2)
-        damping += omega_c * gyroscopic_matrix(params)
+        damping += omega_c * frame.gyroscopic
 
-        half_backlash = np.repeat([0.5 * float(values[f"mesh.{m}.backlash"]) for m in MESHES], count)
-        mesh_damping = np.repeat([2.0 * float(values[f"mesh.{m}.damping_ratio"]) * math.sqrt(k * m_eq)
-                                  for m, k, m_eq in zip(MESHES, means, _equivalent_masses(params))], count)
-        amplitude = np.repeat([float(values[f"mesh.{m}.error_amplitude"]) for m in MESHES], count)
-        phases = np.array([geometry.sun_phase(n) for n in range(count)])
-        error_phase = np.concatenate([math.radians(float(values[f"mesh.{m}.error_phase_deg"]))
-                                      - 2.0 * math.pi * phases for m in MESHES])
-
-        k_mean = np.repeat(means, count)
-        linear = stiffness + (mesh_rows.T * k_mean) @ mesh_rows
+        half_backlash, k_mean = frame.half_backlash, frame.k_mean
+        linear = stiffness + frame.mesh_stiffness
         side = np.sign(mesh_rows @ _static_state(linear, force, rigid, mass))
         wear = tables.wear
         mean_wear = np.zeros(2 * count) if wear is None else wear.mean()   # the worn profiles' mean gap (m)
@@ -229,8 +210,9 @@ class DynamicModel:
                                             "pairs off within a mesh, which one spring per mesh does not model")
         return cls(values=values, geometry=geometry, kinematics=kinematics, params=params, tables=tables,
                    mass=mass, stiffness=stiffness, damping=damping, force=force, mesh_rows=mesh_rows,
-                   mesh_pieces=pieces, wear_pieces=wear, half_backlash=half_backlash, mesh_damping=mesh_damping,
-                   error_amplitude=amplitude, error_phase=error_phase, contact_side=side, static_state=static,
+                   mesh_pieces=frame.pieces, wear_pieces=wear, half_backlash=half_backlash,
+                   mesh_damping=frame.mesh_damping, error_amplitude=frame.error_amplitude,
+                   error_phase=frame.error_phase, contact_side=side, static_state=static,
                    static_deflection=deflection, rigid_mode=rigid, train_inertia=inertia)
 
     @property
@@ -280,6 +262,64 @@ class DynamicModel:
         if body in CENTRAL_BODIES:
             return body_slice(body).start + axis  # type: ignore[arg-type]
         return planet_slice(int(body.removeprefix("planet")) - 1, self.params.planet_count).start + axis
+
+
+class _Frame(NamedTuple):
+    """What of a :class:`DynamicModel` depends neither on the speed nor on the input torque: a function of the
+    configuration's gear set, bodies and meshes and of the TVMS tables (:func:`_frame`)."""
+
+    geometry: PlanetaryGeometry
+    pieces: PiecewiseStiffness
+    params: LumpedParameters
+    mesh_rows: NDArray[np.float64]
+    mass: NDArray[np.float64]
+    support: NDArray[np.float64]           #: K_s (N/m)
+    centripetal: NDArray[np.float64]       #: K_Omega (kg)
+    gyroscopic: NDArray[np.float64]        #: G (kg)
+    support_damping: NDArray[np.float64]   #: C_s (N s/m)
+    k_mean: NDArray[np.float64]            #: mean mesh stiffness per mesh (N/m)
+    mesh_stiffness: NDArray[np.float64]    #: sum_j k_mean,j a_j a_j^T (N/m)
+    half_backlash: NDArray[np.float64]
+    mesh_damping: NDArray[np.float64]
+    error_amplitude: NDArray[np.float64]
+    error_phase: NDArray[np.float64]
+
+
+def _frame(values: Mapping[str, Any], tables: MeshStiffnessTables) -> _Frame:
+    """The :class:`_Frame` of a configuration with the TVMS ``tables``."""
+    geometry = PlanetaryGeometry.from_values(values)
+    count = geometry.planet_count
+    coefficients = tables.pieces.coefficients.copy()
+    means = mean_mesh_stiffness(values, tables)
+    for i, mesh in enumerate(MESHES):
+        if float(values[f"mesh.{mesh}.stiffness"]):
+            rows = slice(i * count, (i + 1) * count)
+            coefficients[rows] = 0.0
+            coefficients[rows, :, 0] = means[i]
+    params = lumped_parameters(geometry, values, means[0], means[1])
+    sun_rows, ring_rows = mesh_deflection_vectors(params)
+    mesh_rows = np.vstack([sun_rows, ring_rows])
+    phases = np.array([geometry.sun_phase(n) for n in range(count)])
+    k_mean = np.repeat(means, count)
+    return _Frame(
+        geometry=geometry, pieces=PiecewiseStiffness(breaks=tables.pieces.breaks, coefficients=coefficients),
+        params=params, mesh_rows=mesh_rows, mass=np.diag(mass_matrix(params)).copy(),
+        support=support_stiffness_matrix(params), centripetal=centripetal_matrix(params),
+        gyroscopic=gyroscopic_matrix(params),
+        support_damping=_support_damping(params, float(values["bodies.support_damping_ratio"])),
+        k_mean=k_mean, mesh_stiffness=(mesh_rows.T * k_mean) @ mesh_rows,
+        half_backlash=np.repeat([0.5 * float(values[f"mesh.{m}.backlash"]) for m in MESHES], count),
+        mesh_damping=np.repeat([2.0 * float(values[f"mesh.{m}.damping_ratio"]) * math.sqrt(k * m_eq)
+                                for m, k, m_eq in zip(MESHES, means, _equivalent_masses(params))], count),
+        error_amplitude=np.repeat([float(values[f"mesh.{m}.error_amplitude"]) for m in MESHES], count),
+        error_phase=np.concatenate([math.radians(float(values[f"mesh.{m}.error_phase_deg"]))
+                                    - 2.0 * math.pi * phases for m in MESHES]))
+
+
+#: The frames of the last few configurations and tables, by the values :func:`_frame` read: a speed schedule
+#: rebuilds the model every refresh with only the speed changed (1.2 ms, of which the frame 0.8 ms, on the
+#: paper set). Models built from one frame share its arrays (none of them is modified in place).
+_FRAMES = ReadMemo(_frame, size=4)
 
 
 def mean_mesh_stiffness(values: Mapping[str, Any], tables: MeshStiffnessTables | None = None

@@ -17,33 +17,12 @@ from collections.abc import Mapping
 from typing import Any
 
 from ..config import SCHEMA, Config
+from ..dynamics.reads import ReadKeys
 from ..rules import check_rules
 
 __all__ = ["rule_keys", "updated_config"]
 
 _PARAMETERS = {p.key: p for p in SCHEMA}
-
-
-class _ReadKeys(Mapping[str, Any]):
-    """A configuration's values that remember which keys were read (:func:`rule_keys`); iterating reads them
-    all."""
-
-    def __init__(self, values: Mapping[str, Any]) -> None:
-        self._values = values
-        self.read: set[str] = set()
-        self.iterated = False
-
-    def __getitem__(self, key: str) -> Any:
-        self.read.add(key)
-        return self._values[key]
-
-    def __iter__(self) -> Any:
-        self.iterated = True
-        return iter(self._values)
-
-    def __len__(self) -> int:
-        self.iterated = True
-        return len(self._values)
 
 
 def rule_keys(config: Config) -> frozenset[str] | None:
@@ -53,7 +32,7 @@ def rule_keys(config: Config) -> frozenset[str] | None:
     The rules are a function of the values they read: a configuration that differs from ``config`` only in
     keys outside this set passes them too, and they read the same keys of it (the same branches are taken), so
     its set is the same (module notes)."""
-    reads = _ReadKeys(config)
+    reads = ReadKeys(config)
     check_rules(reads)
     return None if reads.iterated else frozenset(reads.read)
 
