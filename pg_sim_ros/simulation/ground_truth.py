@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
@@ -52,6 +53,7 @@ from ..dynamics.model import DynamicModel
 from ..gears.faults import FAULT_SLOTS, fault_label, fault_labels
 from ..gears.stiffness import MeshStiffnessTables
 from .chunk import SimulationChunk
+from .schedules import floor_mod
 
 __all__ = ["EVENTS", "EVENT_COLUMNS", "TRUTH_CHANNELS", "TRUTH_UNITS", "GroundTruth"]
 
@@ -83,6 +85,7 @@ _DESCRIPTIONS = ("nominal sun speed", "mesh frequency", "nominal sun angle, unwr
 EVENTS = tuple(name for slot in FAULT_SLOTS for name in _SLOT_NAMES[slot][1])
 EVENT_COLUMNS = ("start_s", "centre_s", "end_s")
 _TWO_PI = 2.0 * math.pi
+_WINDOWS = frozenset(_SLOT_NAMES[slot][1][2] for slot in FAULT_SLOTS)   # the event kinds that are fault windows
 
 
 class GroundTruth:
@@ -127,6 +130,9 @@ class GroundTruth:
         self._mesh_ratio = kin.mesh_hz / kin.sun_hz
         # the reference tooth (fault.*) is followed whatever its fault; an extra slot only with a fault
         self._teeth: dict[str, dict[str, Any]] = {}
+        self._intervals_of: MeshStiffnessTables | None = None     # the tables of _intervals_kept (_intervals)
+        self._intervals_kept: dict[str, tuple[list[tuple[float, float]], float]] = {}
+        self._interval_arrays: tuple[NDArray[np.generic], ...] = ()   # the same for _mark_inside
         for slot in FAULT_SLOTS:
             if slot != "fault" and slot not in self._faults:
                 continue
@@ -147,18 +153,40 @@ class GroundTruth:
         ndarray, shape (n, 1 + len(TRUTH_CHANNELS))
             ``[time, *TRUTH_CHANNELS]`` per sample (the ``/pg_sim/truth`` layout).
         """
+        intervals = self._intervals(tables)
+        if chunk.time.size and (not self._history or self._history[-1]["label"] != self._label[0]
+                                or self._history[-1]["parameters"] != self._label[1]):
+            self._history.append({"from_s": float(chunk.time[0]), "label": self._label[0],
+                                  "parameters": self._label[1]})
+        nominal = np.ascontiguousarray(chunk.nominal_shaft)
+        rotation = np.ascontiguousarray(chunk.planet_rotation)
+        out = np.empty((chunk.time.size, 6 + len(EVENTS)))
+        if chunk.time.size:
+            first = np.array([nominal[0, 0], nominal[0, 1], rotation[0]])
+            wrapped, unwrapped = (first, first) if self._last is None else self._last[1:]
+            _unwrap(nominal, rotation, wrapped, unwrapped, out[:, 3:6])
+        theta = out[:, 5]
+        self._find_events(chunk.time, theta, intervals)
+        if chunk.time.size:
+            self._last = (float(chunk.time[-1]), np.array([nominal[-1, 0], nominal[-1, 1], rotation[-1]]),
+                          out[-1, 3:6].copy())
+        sun_hz = nominal[:, 2] / _TWO_PI
+        out[:, 0], out[:, 1], out[:, 2] = chunk.time, sun_hz, sun_hz * self._mesh_ratio
+        out[:, 6:] = 0.0
+        _mark_inside(theta, *self._interval_arrays, out)
+        return out
+
+    def _intervals(self, tables: MeshStiffnessTables) -> dict[str, tuple[list[tuple[float, float]], float]]:
+        """Per event kind, the rotation intervals of its occurrences in a period (rad) and that period, for the
+        fault in force (:meth:`follow`) with the TVMS ``tables``; the fault windows and their period become
+        those of ``tables``. Kept while both stay the same (a run's chunks)."""
+        if self._intervals_of is tables:
+            return self._intervals_kept
         slots = [fault.slot for fault in tables.faults]
         self._windows = {slot: sorted((start, end) for mesh in ("sun", "ring")
                                       for _, start, end in tables.fault_windows(mesh, slot))
                          if slot in slots and slot in self._faults else [] for slot in FAULT_SLOTS}
         self._fault_period = tables.period
-        if chunk.time.size and (not self._history or self._history[-1]["label"] != self._label[0]
-                                or self._history[-1]["parameters"] != self._label[1]):
-            self._history.append({"from_s": float(chunk.time[0]), "label": self._label[0],
-                                  "parameters": self._label[1]})
-        wrapped = np.column_stack([chunk.nominal_shaft[:, 0], chunk.nominal_shaft[:, 1], chunk.planet_rotation])
-        angles = self._unwrap(wrapped)
-        theta = angles[:, 2]
         intervals: dict[str, tuple[list[tuple[float, float]], float]] = {}
         for slot in FAULT_SLOTS:
             sun, ring, window = _SLOT_NAMES[slot][1]
@@ -166,16 +194,14 @@ class GroundTruth:
             intervals[sun] = (tooth["engagements"]["sun"], tooth["period"]) if tooth else ([], _TWO_PI)
             intervals[ring] = (tooth["engagements"]["ring"], tooth["period"]) if tooth else ([], _TWO_PI)
             intervals[window] = (self._windows[slot], self._fault_period)
-        self._find_events(chunk.time, theta, intervals)
-        if chunk.time.size:
-            self._last = (float(chunk.time[-1]), wrapped[-1], angles[-1])
-        sun_hz = chunk.nominal_shaft[:, 2] / _TWO_PI
-        windows = {name for slot in FAULT_SLOTS for name in _SLOT_NAMES[slot][1][2:]}
-        out = np.empty((chunk.time.size, 6 + len(EVENTS)))
-        out[:, 0], out[:, 1], out[:, 2], out[:, 3:6] = chunk.time, sun_hz, sun_hz * self._mesh_ratio, angles
-        for column, name in enumerate(EVENTS, start=6):
-            out[:, column] = _inside(theta, *intervals[name], closed=name not in windows)
-        return out
+        rows = [(start, end - start, intervals[name][1], name not in _WINDOWS, column)
+                for column, name in enumerate(EVENTS, start=6) for start, end in intervals[name][0]]
+        starts, widths, periods, closed, columns = zip(*rows) if rows else ((),) * 5
+        self._interval_arrays = (np.array(starts, dtype=float), np.array(widths, dtype=float),
+                                 np.array(periods, dtype=float), np.array(closed, dtype=np.bool_),
+                                 np.array(columns, dtype=np.int64))
+        self._intervals_of, self._intervals_kept = tables, intervals
+        return intervals
 
     def events(self) -> dict[str, NDArray[np.float64]]:
         """Per event kind (:data:`EVENTS`), the ``[start, centre, end]`` times (s) of each occurrence seen so far,
@@ -225,18 +251,6 @@ class GroundTruth:
             "events": events,
         }
 
-    def _unwrap(self, wrapped: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Angles continuous with the previous chunk (forward rotation, less than a turn per sample): the previous
-        unwrapped angles plus the running sum of the steps modulo 2 pi, (n, angles)."""
-        if not wrapped.shape[0]:
-            return wrapped
-        previous_wrapped, previous = (wrapped[0], wrapped[0]) if self._last is None else self._last[1:]
-        series = np.empty((wrapped.shape[1], wrapped.shape[0] + 1))   # one contiguous row per angle
-        series[:, 0], series[:, 1:] = previous_wrapped, wrapped.T
-        out = np.cumsum(_turn_steps(np.diff(series, axis=1)), axis=1)
-        out += previous[:, None]
-        return out.T
-
     def _find_events(self, t: NDArray[np.float64], theta: NDArray[np.float64],
                      intervals: dict[str, tuple[list[tuple[float, float]], float]]) -> None:
         """Record the times at which ``theta`` passes the start, centre and end of each interval (per event kind,
@@ -265,22 +279,40 @@ class GroundTruth:
             self._events[name].setdefault(round(start + period * k, 9), [math.nan] * 3)[column] = when
 
 
-def _turn_steps(steps: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``np.mod(steps, 2 pi)`` bit for bit, in place where every step is shorter than a turn: there the C
-    ``fmod`` numpy's floor remainder starts from is the step itself, to which a negative step adds the period
-    (and a zero is +0), so one masked addition replaces the division."""
-    if not np.all(np.abs(steps) < _TWO_PI):
-        return np.mod(steps, _TWO_PI)
-    steps += 0.0                                  # -0 -> +0, as the remainder gives
-    np.add(steps, _TWO_PI, out=steps, where=steps < 0.0)
-    return steps
+@nb.njit(cache=True, nogil=True)
+def _turn_step(step):  # type: ignore[no-untyped-def]
+    """``np.mod(step, 2 pi)`` bit for bit: for a step shorter than a turn the C ``fmod`` numpy's floor remainder
+    starts from is the step itself, to which a negative step adds the period (and a zero is +0), so one
+    addition replaces the division."""
+    if abs(step) < _TWO_PI:
+        step = step + 0.0                         # -0 -> +0, as the remainder gives
+        return step + _TWO_PI if step < 0.0 else step
+    return floor_mod(step, _TWO_PI)
 
 
-def _inside(theta: NDArray[np.float64], intervals: list[tuple[float, float]], period: float, *, closed: bool
-            ) -> NDArray[np.float64]:
-    """1.0 where ``theta`` (rad) lies in one of ``intervals`` modulo ``period`` (closed or open), else 0.0."""
-    inside = np.zeros(theta.size, dtype=bool)
-    for start, end in intervals:
-        into = np.mod(theta - start, period)
-        inside |= into <= end - start if closed else (into > 0.0) & (into < end - start)
-    return inside.astype(float)
+@nb.njit(cache=True, nogil=True)
+def _unwrap(nominal, rotation, wrapped, unwrapped, out):  # type: ignore[no-untyped-def]
+    """Angles continuous with the previous chunk (forward rotation, less than a turn per sample) into ``out``
+    (n, 3): the sun and carrier angles (``nominal[:, 0]``, ``nominal[:, 1]``) and the planet rotation
+    ``rotation``, each its previous unwrapped value ``unwrapped`` plus the running sum of the steps from the
+    previous wrapped value ``wrapped`` modulo 2 pi (:func:`_turn_step`), summed as ``np.cumsum`` sums."""
+    for angle in range(3):
+        previous = wrapped[angle]
+        running = 0.0
+        for k in range(out.shape[0]):
+            value = rotation[k] if angle == 2 else nominal[k, angle]
+            step = _turn_step(value - previous)
+            running = step if k == 0 else running + step
+            out[k, angle] = running + unwrapped[angle]
+            previous = value
+
+
+@nb.njit(cache=True, nogil=True)
+def _mark_inside(theta, starts, widths, periods, closed, columns, out):  # type: ignore[no-untyped-def]
+    """``out[k, columns[i]] = 1`` where ``theta[k]`` (rad) lies in interval ``i`` (``starts[i]`` to
+    ``starts[i] + widths[i]`` modulo ``periods[i]``, closed or open); the other entries are left as they are."""
+    for i in range(starts.size):
+        for k in range(theta.size):
+            into = floor_mod(theta[k] - starts[i], periods[i])
+            if (into <= widths[i]) if closed[i] else (into > 0.0 and into < widths[i]):
+                out[k, columns[i]] = 1.0

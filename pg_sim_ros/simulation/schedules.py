@@ -5,17 +5,19 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
+import numba as nb
 import numpy as np
 from numpy.typing import NDArray
 
 from pg_analysis.kinematics import PlanetaryKinematics
 
 
-__all__ = ["Motion", "Phase", "Ramp", "SpeedSchedule"]
+__all__ = ["Motion", "Phase", "Ramp", "SpeedSchedule", "floor_mod"]
 
 
 @dataclass(frozen=True)
@@ -108,41 +110,102 @@ class Motion:
     hz: float
     rate: float
 
-    def turns(self, times: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Sun revolutions since ``t0`` at ``times`` (s)."""
-        tau = np.asarray(times, dtype=float) - self.t0
-        out: NDArray[np.float64] = tau * (self.hz + 0.5 * self.rate * tau)
+    @functools.cached_property
+    def _ratios(self) -> tuple[float, float]:
+        """Planet rotation relative to the carrier and carrier turns per sun turn."""
+        kin = self.kinematics
+        return kin.planet_relative_hz / kin.sun_hz, kin.carrier_hz / kin.sun_hz
+
+    def _evaluate(self, kernel: Any, times: NDArray[np.float64], columns: int) -> NDArray[np.float64]:
+        """``kernel`` (:func:`_phase`, :func:`_planet` or :func:`_carrier`) at ``times`` (s): (n, ``columns``)."""
+        times = np.ascontiguousarray(times, dtype=float)
+        out = np.empty((times.size, columns))
+        kernel(times, self.t0, self.theta0, self.carrier0, self.sun0, self.hz, self.rate, *self._ratios, out)
         return out
 
     def planet(self, times: NDArray[np.float64]) -> NDArray[np.float64]:
         """Planet rotation relative to the carrier at ``times`` (rad, unwrapped from ``theta0``)."""
-        kin = self.kinematics
-        out: NDArray[np.float64] = self.theta0 + 2.0 * math.pi * self.turns(times) * (
-            kin.planet_relative_hz / kin.sun_hz)
+        out: NDArray[np.float64] = self._evaluate(_planet, times, 1)[:, 0]
         return out
 
     def at(self, times: NDArray[np.float64]) -> Phase:
         """The nominal motion at ``times`` (s, >= ``t0``)."""
-        kin = self.kinematics
-        turns = self.turns(times)
-        sun_hz = self.hz + self.rate * (np.asarray(times, dtype=float) - self.t0)
-        return Phase(theta=self.planet(times),
-                     carrier=np.mod(self.carrier0 + turns * (kin.carrier_hz / kin.sun_hz), 1.0),
-                     sun=np.mod(self.sun0 + turns, 1.0), sun_hz=sun_hz,
-                     carrier_hz=sun_hz * (kin.carrier_hz / kin.sun_hz),
-                     sun_acceleration=np.full(turns.size, 2.0 * math.pi * self.rate))
+        columns = self._evaluate(_phase, times, 5)
+        return Phase(theta=columns[:, 0], carrier=columns[:, 1], sun=columns[:, 2], sun_hz=columns[:, 3],
+                     carrier_hz=columns[:, 4], sun_acceleration=np.full(columns.shape[0], 2.0 * math.pi * self.rate))
 
     def carrier(self, times: NDArray[np.float64]) -> NDArray[np.float64]:
         """Carrier angle (rad, in [0, 2 pi)) at ``times`` (s): the part of :meth:`at` that forms the housing
         channels."""
-        kin = self.kinematics
-        tau = np.asarray(times, dtype=float) - self.t0
-        ratio = kin.carrier_hz / kin.sun_hz
-        out: NDArray[np.float64] = 2.0 * math.pi * np.mod(self.carrier0 + tau * (self.hz + 0.5 * self.rate * tau)
-                                                          * ratio, 1.0)
+        out: NDArray[np.float64] = self._evaluate(_carrier, times, 1)[:, 0]
         return out
 
     def planet_rate(self, time: float) -> float:
         """Planet rotation rate relative to the carrier at ``time`` (rad/s)."""
         kin = self.kinematics
         return 2.0 * math.pi * (self.hz + self.rate * (time - self.t0)) * kin.planet_relative_hz / kin.sun_hz
+
+
+@nb.njit(cache=True, nogil=True)
+def floor_mod(a, b):  # type: ignore[no-untyped-def]
+    """``np.mod(a, b)`` of two floats, as numpy computes it: C ``fmod``, moved by ``b`` onto the sign of ``b``,
+    a zero remainder signed as ``b``."""
+    mod = np.fmod(a, b)
+    if mod != 0.0:
+        if (b < 0.0) != (mod < 0.0):
+            mod += b
+    else:
+        mod = math.copysign(0.0, b)
+    return mod
+
+
+# The nominal motion of Motion at times t (s), the operations in the order numpy took them on whole arrays (so the
+# results are those, bit for bit): tau = t - t0, the sun turns tau (hz + rate tau / 2), the planet rotation
+# theta0 + 2 pi turns planet_ratio (rad), the carrier angle carrier0 + turns carrier_ratio and the sun angle
+# sun0 + turns modulo a turn (rev), the sun speed hz + rate tau and the carrier speed (Hz).
+
+@nb.njit(inline="always", cache=True, nogil=True)
+def _turns(tau, hz, rate):  # type: ignore[no-untyped-def]
+    """Sun turns ``tau`` (s) after ``t0``."""
+    return tau * (hz + 0.5 * rate * tau)
+
+
+@nb.njit(inline="always", cache=True, nogil=True)
+def _planet_angle(theta0, turns, planet_ratio):  # type: ignore[no-untyped-def]
+    """Planet rotation relative to the carrier (rad) after ``turns`` sun turns."""
+    return theta0 + 2.0 * math.pi * turns * planet_ratio
+
+
+@nb.njit(inline="always", cache=True, nogil=True)
+def _carrier_turn(carrier0, turns, carrier_ratio):  # type: ignore[no-untyped-def]
+    """Carrier angle (rev, in [0, 1)) after ``turns`` sun turns."""
+    return floor_mod(carrier0 + turns * carrier_ratio, 1.0)
+
+
+@nb.njit(cache=True, nogil=True)
+def _phase(times, t0, theta0, carrier0, sun0, hz, rate, planet_ratio, carrier_ratio, out):  # type: ignore[no-untyped-def]
+    """Rows of :meth:`Motion.at` into ``out`` (n, 5): planet rotation, carrier and sun angle (rev), sun and carrier
+    speed (Hz)."""
+    for k in range(times.size):
+        tau = times[k] - t0
+        turns = _turns(tau, hz, rate)
+        out[k, 0] = _planet_angle(theta0, turns, planet_ratio)
+        out[k, 1] = _carrier_turn(carrier0, turns, carrier_ratio)
+        out[k, 2] = floor_mod(sun0 + turns, 1.0)
+        sun_hz = hz + rate * tau
+        out[k, 3] = sun_hz
+        out[k, 4] = sun_hz * carrier_ratio
+
+
+@nb.njit(cache=True, nogil=True)
+def _planet(times, t0, theta0, carrier0, sun0, hz, rate, planet_ratio, carrier_ratio, out):  # type: ignore[no-untyped-def]
+    """:meth:`Motion.planet` into ``out`` (n, 1) (rad)."""
+    for k in range(times.size):
+        out[k, 0] = _planet_angle(theta0, _turns(times[k] - t0, hz, rate), planet_ratio)
+
+
+@nb.njit(cache=True, nogil=True)
+def _carrier(times, t0, theta0, carrier0, sun0, hz, rate, planet_ratio, carrier_ratio, out):  # type: ignore[no-untyped-def]
+    """:meth:`Motion.carrier` into ``out`` (n, 1) (rad, in [0, 2 pi))."""
+    for k in range(times.size):
+        out[k, 0] = 2.0 * math.pi * _carrier_turn(carrier0, _turns(times[k] - t0, hz, rate), carrier_ratio)
