@@ -438,11 +438,16 @@ class PointEngine:
         while len(self.segments) > 1 and self.segments[1].motion.t0 <= before_s:
             self.segments.pop(0)
 
-    def segment_at(self, times: NDArray[np.float64]) -> NDArray[np.int64]:
-        """Index into :attr:`segments` of the segment holding each time."""
-        starts = np.array([s.motion.t0 for s in self.segments])
-        out: NDArray[np.int64] = np.clip(np.searchsorted(starts, times, side="right") - 1, 0, len(starts) - 1)
-        return out
+    def segment_runs(self, times: NDArray[np.float64]) -> list[tuple[Segment, slice]]:
+        """The segments holding the increasing ``times`` with the run of them each holds, in order: a segment
+        holds the times from its start to the next one's (the first also those before it; of segments that
+        start together, the last)."""
+        last = self.segments[-1]
+        if not times.size or times[0] >= last.motion.t0:        # all in the last segment: the usual case
+            return [(last, slice(None))]
+        bounds = [0, *np.searchsorted(times, [s.motion.t0 for s in self.segments[1:]]).tolist(), times.size]
+        return [(segment, slice(lo, hi)) for segment, lo, hi in zip(self.segments, bounds[:-1], bounds[1:])
+                if hi > lo]
 
 
 _NO_TABLES = (np.zeros((1, 1, 1)), np.zeros((1, 1)), np.zeros((1, 1, 1, 1)), np.zeros((1, 1, 1)),

@@ -267,11 +267,11 @@ class Simulator:
         observed = engine.observed
         obs_t = engine.t[observed]
         coords = np.empty((count, 4))
-        interpolate_cubic(obs_t, np.ascontiguousarray(engine.state[observed][:, :4]), t_out, coords)
+        interpolate_cubic(obs_t, engine.state[observed, :4], t_out, coords)
         state = np.empty((count if record else 0, 2 * self._model.dof))
         if record:
             interpolate_cubic(obs_t, engine.record[observed], t_out, state)
-        nearest = np.clip(np.searchsorted(engine.t, t_out), 0, max(engine.t.size - 1, 0))
+        nearest = np.minimum(np.searchsorted(engine.t, t_out), max(engine.t.size - 1, 0))
         fast = engine.fast[nearest] if engine.t.size else np.zeros(count, dtype=np.bool_)
         theta, nominal, sun_acceleration = self._nominal(t_out)
         shaft = self._shafts(coords, nominal)
@@ -290,12 +290,7 @@ class Simulator:
         theta = np.empty(times.size)
         nominal = np.empty((times.size, 4))
         acceleration = np.empty(times.size)
-        if not times.size or times[0] >= engine.segments[-1].motion.t0:   # all in the last segment: the usual case
-            parts = [(engine.segments[-1], slice(None))]
-        else:
-            which = engine.segment_at(times)
-            parts = [(engine.segments[int(index)], which == index) for index in np.unique(which)]
-        for segment, rows in parts:
+        for segment, rows in engine.segment_runs(times):
             phase = segment.motion.at(times[rows])
             theta[rows] = phase.theta
             for column, values in enumerate((phase.sun, phase.carrier, phase.sun_hz, phase.carrier_hz)):
@@ -309,9 +304,12 @@ class Simulator:
         params = self._model.params
         r_c, r_s = params.carrier.base_radius, params.sun.base_radius
         two_pi = 2.0 * math.pi
-        return np.column_stack([np.mod(nominal[:, 0] + coords[:, 0] / r_s, two_pi),
-                                np.mod(nominal[:, 1] + coords[:, 1] / r_c, two_pi),
-                                nominal[:, 2] + coords[:, 2] / r_s, nominal[:, 3] + coords[:, 3] / r_c])
+        out = np.empty((coords.shape[0], 4))
+        np.mod(nominal[:, 0] + coords[:, 0] / r_s, two_pi, out=out[:, 0])
+        np.mod(nominal[:, 1] + coords[:, 1] / r_c, two_pi, out=out[:, 1])
+        out[:, 2] = nominal[:, 2] + coords[:, 2] / r_s
+        out[:, 3] = nominal[:, 3] + coords[:, 3] / r_c
+        return out
 
     def _divergence_message(self, point: int) -> str:
         cfg = self._config
