@@ -156,6 +156,11 @@ class DynamicModel:
     def from_values(cls, values: Mapping[str, Any], tables: MeshStiffnessTables | None = None) -> DynamicModel:
         """Assemble the model of a validated configuration (``tables`` reuses already computed TVMS tables).
 
+        What of it reads neither the speed nor the torque (the gear set, bodies, matrices and mesh terms:
+        :func:`_frame`) is remembered for the last few configurations and tables by the values it read
+        (:class:`~pg_sim_ros.dynamics.reads.ReadMemo`): a speed schedule's refresh, which changes only the
+        speed, builds the rest. Models built from one frame share its arrays, which nothing modifies.
+
         Raises
         ------
         ModelError

@@ -117,7 +117,8 @@ class Motion:
         return kin.planet_relative_hz / kin.sun_hz, kin.carrier_hz / kin.sun_hz
 
     def _evaluate(self, kernel: Any, times: NDArray[np.float64], columns: int) -> NDArray[np.float64]:
-        """``kernel`` (:func:`_phase`, :func:`_planet` or :func:`_carrier`) at ``times`` (s): (n, ``columns``)."""
+        """``kernel`` (:func:`_phase`, :func:`_planet` or :func:`_carrier`, which take the same arguments and read
+    the ones they need) at ``times`` (s): (n, ``columns``)."""
         times = np.ascontiguousarray(times, dtype=float)
         out = np.empty((times.size, columns))
         kernel(times, self.t0, self.theta0, self.carrier0, self.sun0, self.hz, self.rate, *self._ratios, out)
@@ -183,7 +184,8 @@ def _carrier_turn(carrier0, turns, carrier_ratio):  # type: ignore[no-untyped-de
 
 
 @nb.njit(cache=True, nogil=True)
-def _phase(times, t0, theta0, carrier0, sun0, hz, rate, planet_ratio, carrier_ratio, out):  # type: ignore[no-untyped-def]
+def _phase(times, t0, theta0, carrier0, sun0, hz, rate,  # type: ignore[no-untyped-def]
+           planet_ratio, carrier_ratio, out):
     """Rows of :meth:`Motion.at` into ``out`` (n, 5): planet rotation, carrier and sun angle (rev), sun and carrier
     speed (Hz)."""
     for k in range(times.size):
@@ -198,14 +200,16 @@ def _phase(times, t0, theta0, carrier0, sun0, hz, rate, planet_ratio, carrier_ra
 
 
 @nb.njit(cache=True, nogil=True)
-def _planet(times, t0, theta0, carrier0, sun0, hz, rate, planet_ratio, carrier_ratio, out):  # type: ignore[no-untyped-def]
+def _planet(times, t0, theta0, carrier0, sun0, hz, rate,  # type: ignore[no-untyped-def]
+            planet_ratio, carrier_ratio, out):
     """:meth:`Motion.planet` into ``out`` (n, 1) (rad)."""
     for k in range(times.size):
         out[k, 0] = _planet_angle(theta0, _turns(times[k] - t0, hz, rate), planet_ratio)
 
 
 @nb.njit(cache=True, nogil=True)
-def _carrier(times, t0, theta0, carrier0, sun0, hz, rate, planet_ratio, carrier_ratio, out):  # type: ignore[no-untyped-def]
+def _carrier(times, t0, theta0, carrier0, sun0, hz, rate,  # type: ignore[no-untyped-def]
+             planet_ratio, carrier_ratio, out):
     """:meth:`Motion.carrier` into ``out`` (n, 1) (rad, in [0, 2 pi))."""
     for k in range(times.size):
         out[k, 0] = 2.0 * math.pi * _carrier_turn(carrier0, _turns(times[k] - t0, hz, rate), carrier_ratio)
