@@ -36,7 +36,8 @@ from numpy.typing import ArrayLike, NDArray
 from .signal_check import refuse_non_finite
 
 __all__ = ["DEFAULT_ACCEL_TOPIC", "AccelRecord", "SampleCounter", "check_time_column", "count_samples",
-           "from_block", "from_messages", "message_block", "read_accel_bag", "read_any", "read_npz"]
+           "from_block", "from_messages", "message_block", "read_accel_bag", "read_any", "read_npz",
+           "stream_record"]
 
 #: Topic of the simulator's acceleration stream (:data:`pg_sim_ros.io.streams.ACCEL_TOPIC`).
 DEFAULT_ACCEL_TOPIC = "/pg_sim/accel"
@@ -457,8 +458,20 @@ def read_accel_bag(path: str | os.PathLike[str], topic: str = DEFAULT_ACCEL_TOPI
     """
     from pg_sim_ros.io.bags import read_array_streams
 
-    stream = read_array_streams(path, [topic])[topic]
-    spec, data = stream.spec, stream.data
+    return stream_record(read_array_streams(path, [topic])[topic], path)
+
+
+def stream_record(stream: Any, path: str | os.PathLike[str]) -> AccelRecord:
+    """The record of an acceleration stream read from the bag ``path`` (a
+    :class:`pg_sim_ros.io.bags.StreamData`): what :func:`read_accel_bag` returns for it, with its checks (e.g.
+    of a stream read together with others, :func:`pg_sim_ros.io.bags.read_bag_streams`).
+
+    Raises
+    ------
+    ValueError
+        As :func:`read_accel_bag`.
+    """
+    spec, data, topic = stream.spec, stream.data, stream.spec.topic
     if data.shape[0] < 1 or data.shape[1] < 2:
         raise ValueError(f"{path}: topic {topic} holds {data.shape[0]} samples of {data.shape[1]} columns; expected "
                          "at least one sample of a time column and one channel")

@@ -117,7 +117,7 @@ def _rahmonic_summary(cepstrum: Mapping[str, Any] | None) -> str:
 
 
 def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource, *,
-                recorded: Mapping[str, Any] | None = None) -> dict[str, Any]:
+                recorded: Mapping[str, Any] | None = None, shafts: Any = None) -> dict[str, Any]:
     """The ``carrier`` and ``housing_angles_deg`` arguments of :func:`pg_analysis.offline.analyse` for a
     recording: ``speed`` ``"kinematics"`` is the gear set's nominal speed (its phase from the bag's shaft stream
     when there is one), ``"shafts"`` the carrier angle of a bag's ``/pg_sim/shafts`` (one point per batch,
@@ -127,7 +127,10 @@ def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource, 
     sensors' angles come from a pg_sim_ros bag's configuration; without a measured carrier phase (no shaft stream)
     a housing channel is averaged without planet windows. ``recorded``: the configuration the recording holds,
     when the caller has it (a sweep case: the one it simulated), instead of reading and checking it again (a
-    configuration module and half of scipy to import, the metadata to parse; the same values).
+    configuration module and half of scipy to import, the metadata to parse; the same values). ``shafts``: the
+    bag's shaft stream (:class:`~pg_sim_ros.io.bags.JointStates`), when the caller has read it (a sweep case: in
+    the same pass as the accelerations, :func:`~pg_sim_ros.io.bags.read_bag_streams`), instead of reading it
+    again; None reads it from ``source``.
 
     Raises
     ------
@@ -142,11 +145,11 @@ def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource, 
     config = _recorded_config(source) if recorded is None else recorded
     housing = None if config is None else tuple(float(a) for a in config["sensors.housing_angles_deg"])
     if speed == "shafts":
-        track = _carrier_track(source, record)
+        track = _carrier_track(source, record, shafts)
         return {"carrier": CarrierTrack(*track, "shaft stream (carrier)"), "housing_angles_deg": housing}
     if speed == "kinematics" or (speed == "auto" and config is not None and kinematics is not None):
         try:
-            track = _carrier_track(source, record) if config is not None else None
+            track = _carrier_track(source, record, shafts) if config is not None else None
         except InputError:  # a bag without a shaft stream (a live recording of the accelerations only)
             track = None
         if track is None:  # no phase: the housing windows would fall anywhere, so none
@@ -229,9 +232,9 @@ def _recorded_config(source: Path) -> Any:
         return None
 
 
-def _carrier_track(source: Path, record: Any) -> tuple[Any, Any]:
-    """Times (s on the record's time axis) and wrapped carrier angles of a bag's shaft stream or of a
-    ``pgsim simulate --npz`` file's ``shaft`` array."""
+def _carrier_track(source: Path, record: Any, shafts: Any = None) -> tuple[Any, Any]:
+    """Times (s on the record's time axis) and wrapped carrier angles of a bag's shaft stream (``shafts`` when
+    read already) or of a ``pgsim simulate --npz`` file's ``shaft`` array."""
     import numpy as np
 
     from ..io.bags import read_joint_states
@@ -243,7 +246,7 @@ def _carrier_track(source: Path, record: Any) -> tuple[Any, Any]:
                 raise InputError(f"{source}: no shaft array")
             return np.asarray(data["time"], dtype=float), np.asarray(data["shaft"][:, 1], dtype=float)
     try:
-        joints = read_joint_states(source, SHAFTS_TOPIC)
+        joints = read_joint_states(source, SHAFTS_TOPIC) if shafts is None else shafts
     except (ValueError, FileNotFoundError, OSError) as exc:
         raise InputError(f"{source}: --speed shafts needs the shaft stream {SHAFTS_TOPIC}: {exc}") from None
     if "carrier" not in joints.names or record.start_ns is None:

@@ -55,7 +55,8 @@ from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayo
 from .writer_lock import WriterLock
 
 __all__ = ["ArrayStreamBagWriter", "JointStates", "StreamData", "StreamSpec", "array_message_cdr", "describe_segment",
-           "joint_state_cdr", "read_array_streams", "read_custom_data", "read_joint_states", "segment_specs"]
+           "joint_state_cdr", "read_array_streams", "read_bag_streams", "read_custom_data", "read_joint_states",
+           "segment_specs"]
 
 STREAMS_KEY = "pg_sim_ros.streams"
 #: zstd level of the MCAP chunks :class:`ArrayStreamBagWriter` writes (rosbags' own is zstd's default, 3). On a
@@ -451,25 +452,10 @@ class JointStates:
 
 def read_joint_states(path: str | os.PathLike[str], topic: str) -> JointStates:
     """Read the JointState messages of ``topic`` (all with the same joint names) from a rosbag2 directory."""
-    stamps: list[int] = []
-    rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
-    names: tuple[str, ...] = ()
-    with _open_bag(path) as reader:
-        connections = [c for c in reader.connections if c.topic == topic and c.msgtype == JOINT_STATE]
-        if not connections:
-            raise ValueError(f"{path}: no {JOINT_STATE} topic {topic!r}")
-        for index, (connection, stamp, raw) in enumerate(reader.messages(connections=connections)):
-            message = reader.deserialize(raw, connection.msgtype)
-            if index == 0:
-                names = tuple(message.name)
-            elif tuple(message.name) != names:
-                raise ValueError(f"{topic} message {index}: joint names {list(message.name)} differ from {names}")
-            stamps.append(stamp)
-            for field in rows:
-                rows[field].append(np.asarray(getattr(message, field), dtype=float))
-    empty = np.zeros((0, len(names)))
-    return JointStates(stamps_ns=np.array(stamps, dtype=np.int64), names=names,
-                       **{f: np.vstack(v) if v else empty for f, v in rows.items()})
+    joints = read_bag_streams(path, (), [topic])[1]
+    if topic not in joints:
+        raise ValueError(f"{path}: no {JOINT_STATE} topic {topic!r}")
+    return joints[topic]
 
 
 def read_custom_data(path: str | os.PathLike[str]) -> dict[str, str]:
@@ -511,7 +497,28 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         A requested topic is missing or of another type; a message's layout is not the samples/channels layout
         above (labels, sizes, strides, data length, column count); the counts in ``pg_sim_ros.streams`` disagree.
     """
-    described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}"))
+    return read_bag_streams(path, topics)[0]
+
+
+def read_bag_streams(path: str | os.PathLike[str], topics: Sequence[str] | None = None,
+                     joint_topics: Sequence[str] = ()) -> tuple[dict[str, StreamData], dict[str, JointStates]]:
+    """Read array streams and ``sensor_msgs/msg/JointState`` topics of a rosbag2 directory in one pass: the bag
+    opened once and each chunk decompressed once (a sweep case's accelerations and shaft stream), with the
+    results of :func:`read_array_streams` (``topics``: its argument) and :func:`read_joint_states`.
+
+    Returns
+    -------
+    (dict of str to StreamData, dict of str to JointStates)
+        The array streams by topic, and the JointState topics of ``joint_topics`` the bag has, by topic (a topic
+        it lacks, or has with another type, is left out; :func:`read_joint_states` refuses it).
+
+    Raises
+    ------
+    ValueError
+        As :func:`read_array_streams`; a JointState message whose joint names differ from its topic's first.
+    """
+    arrays = topics is None or bool(topics) or not joint_topics   # the description: only for array streams
+    described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}")) if arrays else {}
     with _open_bag(path) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         if topics is not None:
@@ -527,9 +534,15 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         stamps: dict[str, list[int]] = {topic: [] for topic in wanted}
         blocks: dict[str, list[NDArray[np.float64]]] = {topic: [] for topic in wanted}
         cols = {topic: len(described[topic]["columns"]) for topic in wanted if topic in described}
-        connections = [c for c in reader.connections if c.topic in stamps]
+        joints = {c.topic: _JointRows() for c in reader.connections
+                  if c.topic in joint_topics and c.msgtype == JOINT_STATE}
+        connections = [c for c in reader.connections if c.topic in stamps
+                       or c.topic in joints and c.msgtype == JOINT_STATE]
         for connection, stamp, raw in reader.messages(connections=connections) if connections else ():
             topic = connection.topic
+            if connection.msgtype == JOINT_STATE and topic in joints:
+                joints[topic].add(stamp, reader.deserialize(raw, JOINT_STATE), topic)
+                continue
             message = reader.deserialize(raw, MSGTYPE)
             blocks[topic].append(_block(topic, len(stamps[topic]), message, cols.get(topic, -1)))
             cols[topic] = blocks[topic][-1].shape[1]
@@ -549,7 +562,31 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
             spec = StreamSpec(topic, tuple(f"col{i}" for i in range(data.shape[1])), ("",) * data.shape[1],
                               1.0 / step if step > 0 else math.nan)
         result[topic] = StreamData(spec, np.asarray(stamps[topic], dtype=np.int64), data)
-    return result
+    return result, {topic: rows.states() for topic, rows in joints.items()}
+
+
+class _JointRows:
+    """The JointState messages of one topic as they are read (:meth:`states`: the arrays)."""
+
+    def __init__(self) -> None:
+        self.stamps: list[int] = []
+        self.rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
+        self.names: tuple[str, ...] = ()
+
+    def add(self, stamp: int, message: Any, topic: str) -> None:
+        index = len(self.stamps)
+        if index == 0:
+            self.names = tuple(message.name)
+        elif tuple(message.name) != self.names:
+            raise ValueError(f"{topic} message {index}: joint names {list(message.name)} differ from {self.names}")
+        self.stamps.append(stamp)
+        for field, rows in self.rows.items():
+            rows.append(np.asarray(getattr(message, field), dtype=float))
+
+    def states(self) -> JointStates:
+        empty = np.zeros((0, len(self.names)))
+        return JointStates(stamps_ns=np.array(self.stamps, dtype=np.int64), names=self.names,
+                           **{f: np.vstack(v) if v else empty for f, v in self.rows.items()})
 
 
 def _block(topic: str, index: int, message: Any, cols: int) -> NDArray[np.float64]:

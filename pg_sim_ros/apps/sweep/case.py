@@ -29,11 +29,15 @@ from ...gears.faults import fault_label, fault_labels
 from .spec import json_ready
 
 if TYPE_CHECKING:   # the sweep's parent process imports this module without the simulation (numba)
+    from pg_analysis.readers import AccelRecord
+
     from ...gears.stiffness import MeshStiffnessTables
+    from ...io.bags import JointStates
     from ...simulation.profiles import OperatingProfile
 
 __all__ = ["CASES_DIR", "INDICATORS", "PARTIAL_DIR", "WORKER_MODULES", "CaseTask", "Format", "content_hash",
-           "failed_row", "manifest_indicator", "output_name", "prepare_worker", "run_case", "tables_key"]
+           "failed_row", "manifest_indicator", "output_name", "prepare_worker", "read_back", "run_case",
+           "tables_key"]
 
 Format = Literal["bag", "npz"]
 CASES_DIR = "cases"
@@ -187,7 +191,6 @@ def failed_row(task: CaseTask, error: str) -> dict[str, Any]:
 def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
     """The steps of :func:`run_case`, filling ``row`` as they go (a failure keeps what was known)."""
     from pg_analysis.offline import channel_indicators
-    from pg_analysis.readers import read_any
 
     from ..analyze import tsa_options
 
@@ -212,8 +215,8 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
                  npz=written if task.fmt == "npz" else None, batch=task.batch, start_ns=task.start_ns)
     row.timing["tables_s"] = float(sim.describe()["table_build_s"])   # part of settle_s and record_s
     with _timed(row, "analysis_s"):
-        record = read_any(written)
-        options = tsa_options(written, record, model.kinematics, "auto", recorded=config)
+        record, shafts = read_back(written)
+        options = tsa_options(written, record, model.kinematics, "auto", recorded=config, shafts=shafts)
         for channel in record.names:
             values = channel_indicators(record, channel, kinematics=model.kinematics, **options)
             row.indicators[channel] = {k: v for k, v in values.items() if manifest_indicator(k)}
@@ -221,6 +224,27 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
         row.sha256 = content_hash(written)
     os.rename(written, Path(task.out) / CASES_DIR / name)
     row.path = f"{CASES_DIR}/{name}"
+
+
+def read_back(written: Path) -> tuple[AccelRecord, JointStates | None]:
+    """A case's recording as its analysis reads it: the accelerations (:func:`pg_analysis.readers.read_any`'s
+    record) and, of a bag, its shaft stream (:func:`pg_sim_ros.io.bags.read_joint_states`'s, None when the bag has
+    none), the bag opened once and read in one pass (:func:`pg_sim_ros.io.bags.read_bag_streams`).
+
+    Raises
+    ------
+    ValueError, FileNotFoundError
+        As :func:`~pg_analysis.readers.read_any`.
+    """
+    from pg_analysis.readers import DEFAULT_ACCEL_TOPIC, read_any, stream_record
+
+    from ...io.bags import read_bag_streams
+    from ...io.streams import SHAFTS_TOPIC
+
+    if not written.is_dir():
+        return read_any(written), None
+    streams, joints = read_bag_streams(written, [DEFAULT_ACCEL_TOPIC], [SHAFTS_TOPIC])
+    return stream_record(streams[DEFAULT_ACCEL_TOPIC], written), joints.get(SHAFTS_TOPIC)
 
 
 def tables_key(task: CaseTask) -> str:
