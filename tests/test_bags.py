@@ -441,3 +441,77 @@ def test_messages_go_in_parts_only_with_the_rosbags_releases_checked(tmp_path: P
         for block in blocks(ACC, [256, 7], seed=4):
             bag.write(ACC.topic, block, round(float(block[0, 0]) * 1e9))
     assert np.array_equal(read_array_streams(path)[ACC.topic].data, data)
+
+
+def _rosbags_messages(path: Path) -> list[tuple[str, str, int, bytes]]:
+    from rosbags.rosbag2 import Reader
+
+    with Reader(path) as reader:
+        return [(c.topic, c.msgtype, stamp, bytes(raw)) for c, stamp, raw in reader.messages()]
+
+
+def _direct_messages(path: Path) -> list[tuple[str, str, int, bytes]]:
+    from pg_sim_ros.io.mcap_reader import open_mcap_bag
+
+    bag = open_mcap_bag(path, yaml.safe_load((path / "metadata.yaml").read_text()))
+    assert bag is not None
+    return [(c.topic, c.msgtype, stamp, raw) for c, stamp, raw in bag.messages(bag.connections)]
+
+
+def _chunked_bag(path: Path, compress: bool) -> None:
+    """Over 1 MiB of accelerations (several chunks), joint states with stamps tied with and behind the arrays'."""
+    rng = np.random.default_rng(11)
+    with ArrayStreamBagWriter(path, [ACC, SPEED], joint_state_topics=["/pg_sim/shafts"], compress=compress) as bag:
+        for i in range(80):
+            block = np.column_stack([(i * 512 + np.arange(512)) / ACC.sample_rate, rng.normal(size=(512, 3))])
+            bag.write(ACC.topic, block)
+            bag.write(SPEED.topic, np.array([[i / SPEED.sample_rate, rng.normal()]]))
+            stamp = ACC.log_time_ns(float(block[0, 0])) - (i % 3) * 1000   # ties and stamps behind
+            bag.write_joint_state("/pg_sim/shafts", max(stamp, 0), ("sun", "carrier"), rng.normal(size=2),
+                                  rng.normal(size=2), rng.normal(size=2))
+
+
+@pytest.mark.parametrize("kind", ["record", "record uncompressed", "chunked", "chunked uncompressed", "foreign"])
+def test_the_direct_mcap_reader_yields_rosbags_messages(tmp_path: Path, kind: str) -> None:
+    """The bag's MCAP file read directly (:mod:`pg_sim_ros.io.mcap_reader`) gives rosbags' ``Reader``'s messages:
+    the same topics, types, log times and bytes, in the same order (by log time, ties in file order), over
+    several chunks, compressed or not, and on a bag written by rosbags alone."""
+    path = tmp_path / "bag"
+    if kind.startswith("record"):
+        record(path, compress=kind == "record")
+    elif kind.startswith("chunked"):
+        _chunked_bag(path, compress=kind == "chunked")
+    else:
+        foreign_bag(path, [([("samples", 2, 4), ("channels", 2, 2)], np.array([0.0, 1.0, 0.5, 2.0]))] * 3)
+    expected = _rosbags_messages(path)
+    assert len(expected) > 2
+    if kind.startswith("chunked"):
+        with next(path.glob("*.mcap")).open("rb") as stream:
+            assert len(make_reader(stream).get_summary().chunk_indexes) > 1
+    assert _direct_messages(path) == expected
+
+
+def test_bags_of_another_layout_go_to_rosbags(tmp_path: Path) -> None:
+    """A bag the direct reader does not know (another storage, file compression, several files) is left to
+    rosbags (None), and read as before."""
+    from pg_sim_ros.io.mcap_reader import open_mcap_bag
+
+    record(tmp_path / "bag")
+    metadata = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
+    assert open_mcap_bag(tmp_path / "bag", metadata) is not None
+    info = metadata["rosbag2_bagfile_information"]
+    for change in ({"storage_identifier": "sqlite3"}, {"compression_mode": "file", "compression_format": "zstd"},
+                   {"relative_file_paths": [*info["relative_file_paths"], "more.mcap"]}, {"version": 10},
+                   {"relative_file_paths": ["missing.mcap"]}):
+        assert open_mcap_bag(tmp_path / "bag", {"rosbag2_bagfile_information": {**info, **change}}) is None
+    assert open_mcap_bag(tmp_path / "bag", {}) is None
+
+
+def test_a_damaged_chunk_is_refused_by_the_direct_reader(tmp_path: Path) -> None:
+    """A chunk whose bytes do not decompress to its size (here: the file cut short) is an error naming the file."""
+    record(tmp_path / "bag", compress=False)
+    (mcap_file,) = (tmp_path / "bag").glob("*.mcap")
+    data = mcap_file.read_bytes()
+    mcap_file.write_bytes(data[:len(data) // 2] + data[-37:])
+    with pytest.raises(ValueError, match=str(mcap_file)):
+        _direct_messages(tmp_path / "bag")

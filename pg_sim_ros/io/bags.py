@@ -49,6 +49,7 @@ from rosbags.typesys.store import Typestore
 
 from .cdr import JOINT_STATE, MSGTYPE, array_message_cdr, array_message_parts, joint_state_cdr, writer_typestore
 from .cdr import LABELS as _LABELS
+from .mcap_reader import open_mcap_bag
 from .mcap_records import write_mcap_message, writes_in_parts
 from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayout, check_layout, sample_time_ns,
                        stream_topic)
@@ -418,19 +419,35 @@ class _KnownTypesReader:
 
 
 @contextmanager
-def _open_bag(path: str | os.PathLike[str]) -> Iterator[Any]:
-    """An open reader of a rosbag2 directory. A bag whose array and joint state connections carry the Jazzy type
-    hashes of :data:`_WRITER_TYPES` (every bag of this package) is read with rosbags' rosbag2 ``Reader`` and the
-    writers' typestore; any other with ``AnyReader``, which builds a typestore from the bag's own definitions and
-    checks their hashes at every open (about 25 ms: half the time of reading a 2-s recording)."""
+def _open_bag(path: str | os.PathLike[str], metadata: Mapping[str, Any] | None = None) -> Iterator[Any]:
+    """An open reader of a rosbag2 directory (``metadata``: its ``metadata.yaml`` parsed, when the caller has it).
+    A bag whose array and joint state connections carry the Jazzy type hashes of :data:`_WRITER_TYPES` (every bag
+    of this package) is read with the writers' typestore: from its MCAP file directly when it has the layout this
+    package writes (:func:`~pg_sim_ros.io.mcap_reader.open_mcap_bag`: the same messages as rosbags' ``Reader``
+    without its second, pure-Python parse of the metadata), else with rosbags' rosbag2 ``Reader``; any other with
+    ``AnyReader``, which builds a typestore from the bag's own definitions and checks their hashes at every open
+    (about 25 ms: half the time of reading a 2-s recording)."""
     store = writer_typestore()
+
+    def known(reader: Any) -> bool:
+        return all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
+                   if c.msgtype in (MSGTYPE, JOINT_STATE))
+
+    if metadata is None:
+        try:
+            metadata = _metadata(path)
+        except (OSError, yaml.YAMLError):   # rosbags says what is wrong with it
+            metadata = {}
+    direct = open_mcap_bag(path, metadata)
+    if direct is not None and known(direct):
+        yield _KnownTypesReader(direct)
+        return
     with ExitStack() as stack:
         try:
             reader = stack.enter_context(Reader(Path(path)))
         except (ReaderError, OSError):   # no rosbag2 directory: AnyReader tries the other formats or says why
             reader = None
-        if reader is not None and all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
-                                      if c.msgtype in (MSGTYPE, JOINT_STATE)):
+        if reader is not None and known(reader):
             yield _KnownTypesReader(reader)
             return
     from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when needed only
@@ -469,8 +486,17 @@ def read_custom_data(path: str | os.PathLike[str]) -> dict[str, str]:
     FileNotFoundError
         If ``path/metadata.yaml`` does not exist.
     """
-    info = yaml.load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"), Loader=_SAFE_LOADER)  # noqa: S506
-    return {str(k): str(v) for k, v in (info["rosbag2_bagfile_information"].get("custom_data") or {}).items()}
+    return _custom_data(_metadata(path))
+
+
+def _metadata(path: str | os.PathLike[str]) -> Any:
+    """The parsed ``metadata.yaml`` of a rosbag2 directory (:data:`_SAFE_LOADER`)."""
+    return yaml.load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"), Loader=_SAFE_LOADER)  # noqa: S506
+
+
+def _custom_data(metadata: Any) -> dict[str, str]:
+    """The ``custom_data`` of a parsed ``metadata.yaml``."""
+    return {str(k): str(v) for k, v in (metadata["rosbag2_bagfile_information"].get("custom_data") or {}).items()}
 
 
 def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | None = None) -> dict[str, StreamData]:
@@ -517,9 +543,12 @@ def read_bag_streams(path: str | os.PathLike[str], topics: Sequence[str] | None 
     ValueError
         As :func:`read_array_streams`; a JointState message whose joint names differ from its topic's first.
     """
-    arrays = topics is None or bool(topics) or not joint_topics   # the description: only for array streams
-    described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}")) if arrays else {}
-    with _open_bag(path) as reader:
+    metadata = None
+    described = {}
+    if topics is None or topics or not joint_topics:   # the description: for array streams only
+        metadata = _metadata(path)
+        described = json.loads(_custom_data(metadata).get(STREAMS_KEY, "{}"))
+    with _open_bag(path, metadata) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         if topics is not None:
             wanted = list(topics)
