@@ -425,12 +425,12 @@ def velocity_rms(accel: ArrayLike, fs: float, band: tuple[float, float] = ISO_BA
     return rms(np.fft.irfft(velocity, n, axis=-1))
 
 
-def indicators(x: ArrayLike, fs: float, *, mesh_hz: float | None = None, shaft_hz: float | None = None
-               ) -> dict[str, float]:
+def indicators(x: ArrayLike, fs: float, *, mesh_hz: float | None = None, shaft_hz: float | None = None,
+               velocity: bool = True) -> dict[str, float]:
     """Every indicator computable from one 1-D signal and the frequencies given, by name.
 
     Always ``rms``, ``peak``, ``crest_factor``, ``kurtosis``; ``velocity_rms`` (m/s, ``x`` taken in m/s^2) when the
-    ISO band lies below ``fs / 2``; with ``mesh_hz``: ``fm0``, ``fm4``, ``m6a``, ``m8a`` (on the difference signal)
+    ISO band lies below ``fs / 2`` and ``velocity`` (False: not computed, two FFTs of the signal); with ``mesh_hz``: ``fm0``, ``fm4``, ``m6a``, ``m8a`` (on the difference signal)
     and ``energy_ratio``, with default masks of :func:`regular_and_difference` (plus, with ``shaft_hz``, its shaft
     harmonics and first-order sidebands); with both: ``sideband_energy_ratio`` of the first mesh line (six sidebands
     of spacing ``shaft_hz``, when they fit below ``fs / 2``).
@@ -449,7 +449,7 @@ def indicators(x: ArrayLike, fs: float, *, mesh_hz: float | None = None, shaft_h
     """
     x = np.asarray(x, dtype=float)
     out = {"rms": rms(x), "peak": peak(x), "crest_factor": crest_factor(x), "kurtosis": kurtosis(x)}
-    if ISO_BAND_HZ[1] <= fs / 2.0:
+    if velocity and ISO_BAND_HZ[1] <= fs / 2.0:
         out["velocity_rms"] = velocity_rms(x, fs)
     if mesh_hz is not None:
         regular, _, difference = regular_and_difference(x, fs, mesh_hz, shaft_hz)

@@ -125,7 +125,7 @@ class GearboxMonitor:
         """Whether a first spectrum exists."""
         return self.spectrum.segments > 0
 
-    def report(self, channel: int = 0, *, lines: bool = True) -> ChannelReport:
+    def report(self, channel: int = 0, *, lines: bool = True, time_domain: bool = True) -> ChannelReport:
         """The analysis of ``channel`` (0-based) from the latest spectrum and window.
 
         Parameters
@@ -135,6 +135,9 @@ class GearboxMonitor:
         lines : bool
             Measure the characteristic lines and the strongest sidebands; False: the indicators and the level
             alone (which do not depend on them), ``lines`` and ``sidebands`` empty.
+        time_domain : bool
+            The time-domain indicators of the latest window (``rms``, ``peak``, ``crest_factor``, ``kurtosis``);
+            False: without them (a caller that has them of a whole record), the others unchanged.
 
         Raises
         ------
@@ -145,7 +148,8 @@ class GearboxMonitor:
             raise RuntimeError(f"no spectrum yet: {self._filled} of {self.nperseg} samples of the first window")
         freqs, amplitude = self.spectrum.freqs, self.spectrum.amplitude[:, channel]
         x = self._latest[-self._filled:, channel]
-        indicators = {"rms": rms(x), "peak": peak(x), "crest_factor": crest_factor(x), "kurtosis": kurtosis(x)}
+        indicators = {"rms": rms(x), "peak": peak(x), "crest_factor": crest_factor(x), "kurtosis": kurtosis(x)} \
+            if time_domain else {}
         measured: list[LineMeasurement] = []
         sidebands: list[tuple[float, float]] = []
         level: Level = "OK"

@@ -29,6 +29,7 @@ listed under ``undefined`` (:func:`finite_document`), never as NaN.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -222,10 +223,11 @@ def analyse(record: AccelRecord, channel: str | None = None, *,
 def channel_indicators(record: AccelRecord, channel: str, *,
                        kinematics: PlanetaryKinematics | ParallelPairKinematics | None = None,
                        carrier: CarrierTrack | Literal["kinematics", "tachless"] = "tachless",
-                       housing_angles_deg: tuple[float, ...] | None = None, window_revolutions: int = 1
-                       ) -> dict[str, float]:
+                       housing_angles_deg: tuple[float, ...] | None = None, window_revolutions: int = 1,
+                       keep: Callable[[str], bool] | None = None) -> dict[str, float]:
     """The ``indicators`` of :func:`analyse` (same arguments) without its spectra, envelope and cepstrum: what a
-    sweep's manifest keeps, at a fraction of the cost.
+    sweep's manifest keeps, at a fraction of the cost. ``keep``: the names to return (default every one); the raw
+    record's ``velocity_rms`` (two FFTs of the record) is computed only when kept.
 
     Raises
     ------
@@ -233,8 +235,10 @@ def channel_indicators(record: AccelRecord, channel: str, *,
         As :func:`analyse`.
     """
     x = _checked_channel(record, channel)
-    return _GearIndicators.of(x, record.t, record.fs, channel, kinematics, carrier, housing_angles_deg,
-                              window_revolutions, None, lines=False).values
+    values = _GearIndicators.of(x, record.t, record.fs, channel, kinematics, carrier, housing_angles_deg,
+                                window_revolutions, None, lines=False,
+                                velocity=keep is None or keep("velocity_rms")).values
+    return values if keep is None else {name: value for name, value in values.items() if keep(name)}
 
 
 def _checked_channel(record: AccelRecord, name: str) -> NDArray[np.float64]:
@@ -262,10 +266,12 @@ class _GearIndicators:
     def of(cls, x: NDArray[np.float64], t: NDArray[np.float64], fs: float, name: str,
            kinematics: PlanetaryKinematics | ParallelPairKinematics | None,
            carrier: CarrierTrack | Literal["kinematics", "tachless"], housing_angles_deg: tuple[float, ...] | None,
-           window_revolutions: int, baseline: Baseline | None, *, lines: bool) -> _GearIndicators:
-        """The indicators, with the monitor's line measurements when ``lines`` (:func:`analyse`; the indicators do
-        not depend on them)."""
-        values = {k: float(v) for k, v in indicators(x, fs).items()}
+           window_revolutions: int, baseline: Baseline | None, *, lines: bool,
+           velocity: bool = True) -> _GearIndicators:
+        """The indicators, with the monitor's whole report when ``lines`` (:func:`analyse`: its line measurements
+        and its window's time-domain indicators, on which no value here depends; the record's own take their
+        names); ``velocity``: with the record's ``velocity_rms``."""
+        values = {k: float(v) for k, v in indicators(x, fs, velocity=velocity).items()}
         report = None
         if kinematics is not None:
             nperseg = min(MAX_SEGMENT, 1 << int(np.log2(x.size // 2 if x.size >= 512 else x.size)))
@@ -273,7 +279,7 @@ class _GearIndicators:
                                      averages=max(1, 2 * x.size // nperseg))
             with np.errstate(divide="ignore", invalid="ignore"):  # undefined results are flagged, not warned about
                 monitor.update(x[:, None])
-                report = monitor.report(0, lines=lines)
+                report = monitor.report(0, lines=lines, time_domain=lines)
             values.update({k: v for k, v in report.indicators.items() if k not in values})
         if not (isinstance(kinematics, PlanetaryKinematics) and kinematics.fixed == "ring"):
             return cls(values=values, report=report, tsa=None, source="", tsa_problem="")

@@ -218,8 +218,8 @@ def _run(task: CaseTask, scratch: Path, row: _Row) -> None:
         record, shafts = read_back(written)
         options = tsa_options(written, record, model.kinematics, "auto", recorded=config, shafts=shafts)
         for channel in record.names:
-            values = channel_indicators(record, channel, kinematics=model.kinematics, **options)
-            row.indicators[channel] = {k: v for k, v in values.items() if manifest_indicator(k)}
+            row.indicators[channel] = channel_indicators(record, channel, kinematics=model.kinematics,
+                                                         keep=manifest_indicator, **options)
     with _timed(row, "hash_s"):
         row.sha256 = content_hash(written)
     os.rename(written, Path(task.out) / CASES_DIR / name)
