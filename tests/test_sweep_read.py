@@ -132,3 +132,33 @@ def test_an_npz_recording_reads_back_as_read_any(tmp_path: Path) -> None:
     record, shafts = read_back(path)
     assert shafts is None
     _same_record(record, read_any(path))
+
+
+
+def test_tsa_options_take_the_shafts_read_and_look_for_no_tacho(tmp_path: Path,
+                                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    """With the recorded configuration (a simulated recording: no ``pgsim import`` tacho to look for) and the shaft
+    stream read in the pass, the options are those read from the bag, without reading it again."""
+    import pg_sim_ros.apps.analyze as analyze
+    from pg_analysis.kinematics import PlanetaryKinematics
+
+    bag = _bag(tmp_path / "bag")
+    record, shafts = read_back(bag)
+    kinematics, recorded = PlanetaryKinematics(18, 27, 72, 3, 800.0), {"sensors.housing_angles_deg": [30.0]}
+    expected = analyze.tsa_options(bag, record, kinematics, "auto", recorded=recorded)
+    track = analyze._carrier_track
+
+    def no_tacho(source: Path) -> None:
+        raise AssertionError(f"looked for a tacho in {source}")
+
+    def given_shafts(source: Path, record: AccelRecord, given: JointStates | None = None) -> tuple:
+        assert given is not None, "read the shafts again"
+        return track(source, record, given)
+
+    monkeypatch.setattr(analyze, "_import_tacho", no_tacho)
+    monkeypatch.setattr(analyze, "_carrier_track", given_shafts)
+    got = analyze.tsa_options(bag, record, kinematics, "auto", recorded=recorded, shafts=shafts)
+    assert got["housing_angles_deg"] == expected["housing_angles_deg"] == (30.0,)
+    assert (got["carrier"].source, got["carrier"].use) == (expected["carrier"].source, "phase")
+    for name in ("times", "angle"):
+        np.testing.assert_array_equal(getattr(got["carrier"], name), getattr(expected["carrier"], name))

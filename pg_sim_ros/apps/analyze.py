@@ -127,7 +127,8 @@ def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource, 
     sensors' angles come from a pg_sim_ros bag's configuration; without a measured carrier phase (no shaft stream)
     a housing channel is averaged without planet windows. ``recorded``: the configuration the recording holds,
     when the caller has it (a sweep case: the one it simulated), instead of reading and checking it again (a
-    configuration module and half of scipy to import, the metadata to parse; the same values). ``shafts``: the
+    configuration module and half of scipy to import, the metadata to parse; the same values; and no tacho to
+    look for: a ``pgsim import`` bag holds no configuration). ``shafts``: the
     bag's shaft stream (:class:`~pg_sim_ros.io.bags.JointStates`), when the caller has read it (a sweep case: in
     the same pass as the accelerations, :func:`~pg_sim_ros.io.bags.read_bag_streams`), instead of reading it
     again; None reads it from ``source``.
@@ -140,7 +141,8 @@ def tsa_options(source: Path, record: Any, kinematics: Any, speed: SpeedSource, 
     """
     from pg_analysis.offline import CarrierTrack
 
-    if speed == "tacho" or speed == "auto" and kinematics is not None and _import_tacho(source) is not None:
+    if speed == "tacho" or (speed == "auto" and kinematics is not None and recorded is None
+                            and _import_tacho(source) is not None):
         return {"carrier": tacho_track(source, kinematics), "housing_angles_deg": None}
     config = _recorded_config(source) if recorded is None else recorded
     housing = None if config is None else tuple(float(a) for a in config["sensors.housing_angles_deg"])
