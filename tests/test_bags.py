@@ -355,11 +355,15 @@ def test_a_bag_with_other_type_hashes_is_read_by_anyreader_as_before(tmp_path) -
     definition (and refuses this one, as it always did)."""
     from rosbags.highlevel import AnyReaderError
 
-    import pg_sim_ros.io.bags as bags
+    from pg_sim_ros.io.bag_open import KnownTypesReader, open_bag
+    from pg_sim_ros.io.mcap_reader import McapBag
 
     record(tmp_path / "ours")
-    with bags._open_bag(tmp_path / "ours") as reader:
-        assert isinstance(reader, bags._KnownTypesReader)
+    metadata = yaml.safe_load((tmp_path / "ours" / "metadata.yaml").read_text())
+    with open_bag(tmp_path / "ours", metadata) as reader:
+        assert isinstance(reader, KnownTypesReader) and reader.messages.__self__.__class__ is McapBag
+    with open_bag(tmp_path / "ours", {}) as reader:   # without its metadata: rosbags' rosbag2 reader
+        assert isinstance(reader, KnownTypesReader) and reader.messages.__self__.__class__ is not McapBag
     msgdef, _ = TYPESTORE.generate_msgdef(MSGTYPE, ros_version=2)
     with Writer(tmp_path / "other", version=9, storage_plugin=StoragePlugin.MCAP) as writer:
         conn = writer.add_connection("/other/array", MSGTYPE, msgdef=msgdef, rihs01="RIHS01_" + "0" * 64)

@@ -31,10 +31,9 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import ExitStack, contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cache, partial
+from functools import partial
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -43,13 +42,11 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, ReaderError, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
-from rosbags.typesys.store import Typestore
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
+from .bag_open import open_bag
 from .cdr import JOINT_STATE, MSGTYPE, array_message_cdr, array_message_parts, joint_state_cdr, writer_typestore
 from .cdr import LABELS as _LABELS
-from .mcap_reader import open_mcap_bag
 from .mcap_records import write_mcap_message, writes_in_parts
 from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayout, check_layout, sample_time_ns,
                        stream_topic)
@@ -72,12 +69,6 @@ _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability
 #: PyYAML's safe loader, its C (LibYAML) version where built: the same documents 15 times faster (a bag's
 #: ``metadata.yaml`` with its custom data: 3 ms against 42 ms).
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
-
-@cache
-def _reader_typestore() -> Typestore:
-    """rosbags' ROS 2 Jazzy typestore (every common_interfaces type), for reading any bag."""
-    return get_typestore(Stores.ROS2_JAZZY)
 
 
 @dataclass(frozen=True)
@@ -408,54 +399,6 @@ class ArrayStreamBagWriter:
         self.close()  # also on an exception, so that the messages written so far stay readable
 
 
-class _KnownTypesReader:
-    """rosbags' rosbag2 ``Reader`` with the messages deserialized by the writers' typestore (the interface of
-    ``AnyReader`` that the readers below use: ``connections``, ``messages``, ``deserialize``)."""
-
-    def __init__(self, reader: Any) -> None:
-        self.connections = reader.connections
-        self.messages = reader.messages
-        self.deserialize = writer_typestore().deserialize_cdr
-
-
-@contextmanager
-def _open_bag(path: str | os.PathLike[str], metadata: Mapping[str, Any] | None = None) -> Iterator[Any]:
-    """An open reader of a rosbag2 directory (``metadata``: its ``metadata.yaml`` parsed, when the caller has it).
-    A bag whose array and joint state connections carry the Jazzy type hashes of :data:`_WRITER_TYPES` (every bag
-    of this package) is read with the writers' typestore: from its MCAP file directly when it has the layout this
-    package writes (:func:`~pg_sim_ros.io.mcap_reader.open_mcap_bag`: the same messages as rosbags' ``Reader``
-    without its second, pure-Python parse of the metadata), else with rosbags' rosbag2 ``Reader``; any other with
-    ``AnyReader``, which builds a typestore from the bag's own definitions and checks their hashes at every open
-    (about 25 ms: half the time of reading a 2-s recording)."""
-    store = writer_typestore()
-
-    def known(reader: Any) -> bool:
-        return all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
-                   if c.msgtype in (MSGTYPE, JOINT_STATE))
-
-    if metadata is None:
-        try:
-            metadata = _metadata(path)
-        except (OSError, yaml.YAMLError):   # rosbags says what is wrong with it
-            metadata = {}
-    direct = open_mcap_bag(path, metadata)
-    if direct is not None and known(direct):
-        yield _KnownTypesReader(direct)
-        return
-    with ExitStack() as stack:
-        try:
-            reader = stack.enter_context(Reader(Path(path)))
-        except (ReaderError, OSError):   # no rosbag2 directory: AnyReader tries the other formats or says why
-            reader = None
-        if reader is not None and known(reader):
-            yield _KnownTypesReader(reader)
-            return
-    from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when needed only
-
-    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as any_reader:
-        yield any_reader
-
-
 @dataclass(frozen=True)
 class JointStates:
     """``sensor_msgs/msg/JointState`` messages of one topic: names and (messages, joints) arrays."""
@@ -543,12 +486,15 @@ def read_bag_streams(path: str | os.PathLike[str], topics: Sequence[str] | None 
     ValueError
         As :func:`read_array_streams`; a JointState message whose joint names differ from its topic's first.
     """
-    metadata = None
-    described = {}
-    if topics is None or topics or not joint_topics:   # the description: for array streams only
+    arrays = topics is None or bool(topics) or not joint_topics   # the description: for array streams only
+    try:
         metadata = _metadata(path)
-        described = json.loads(_custom_data(metadata).get(STREAMS_KEY, "{}"))
-    with _open_bag(path, metadata) as reader:
+    except (OSError, yaml.YAMLError):
+        if arrays:
+            raise
+        metadata = {}   # rosbags says what is wrong with the bag
+    described = json.loads(_custom_data(metadata).get(STREAMS_KEY, "{}")) if arrays else {}
+    with open_bag(path, metadata) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         if topics is not None:
             wanted = list(topics)
