@@ -511,6 +511,25 @@ def test_bags_of_another_layout_go_to_rosbags(tmp_path: Path) -> None:
     assert open_mcap_bag(tmp_path / "bag", {}) is None
 
 
+def test_a_large_mcap_file_goes_to_rosbags(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Over MAX_DIRECT_BYTES (the file and its messages held in memory) the bag is read by rosbags, chunk by chunk,
+    to the same streams."""
+    from pg_sim_ros.io import mcap_reader
+
+    record(tmp_path / "bag")
+    metadata = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
+    size = next((tmp_path / "bag").glob("*.mcap")).stat().st_size
+    direct = read_array_streams(tmp_path / "bag")
+    monkeypatch.setattr(mcap_reader, "MAX_DIRECT_BYTES", size)
+    assert mcap_reader.open_mcap_bag(tmp_path / "bag", metadata) is not None
+    monkeypatch.setattr(mcap_reader, "MAX_DIRECT_BYTES", size - 1)
+    assert mcap_reader.open_mcap_bag(tmp_path / "bag", metadata) is None
+    by_rosbags = read_array_streams(tmp_path / "bag")
+    for topic, stream in direct.items():
+        np.testing.assert_array_equal(stream.data, by_rosbags[topic].data)
+        np.testing.assert_array_equal(stream.stamps_ns, by_rosbags[topic].stamps_ns)
+
+
 def test_a_damaged_chunk_is_refused_by_the_direct_reader(tmp_path: Path) -> None:
     """A chunk whose bytes do not decompress to its size (here: the file cut short) is an error naming the file."""
     record(tmp_path / "bag", compress=False)

@@ -10,7 +10,11 @@ CRC) and the schema, channel and message records in and out of them. The message
 by log time, the ties in file order (rosbags sorts each chunk by log time and merges the chunks by log time and
 chunk offset; of a file with chunks only the chunks' messages, as rosbags reads them from the chunk index), each
 ``(connection, log time, bytes)`` (``tests/test_bags.py`` compares both readers on bags of
-every kind this package writes). Any other bag: None, and the caller opens it with rosbags.
+this package's writer, in one chunk and several, compressed or not, with joint states and stamps tied or out of
+order, and on a bag written by rosbags alone). It holds the file and its messages in memory while it reads, so
+only an MCAP file of at most :data:`MAX_DIRECT_BYTES` is read so (a 2-s sweep case's is 1.4 MB); a larger one, for
+which the open costs little, and any other bag: None, and the caller opens it with rosbags (which decompresses
+one chunk at a time).
 
 References
 ----------
@@ -26,7 +30,11 @@ from collections.abc import Collection, Iterator, Mapping
 from pathlib import Path, PurePath
 from typing import Any, NamedTuple
 
-__all__ = ["McapBag", "McapConnection", "open_mcap_bag"]
+__all__ = ["MAX_DIRECT_BYTES", "McapBag", "McapConnection", "open_mcap_bag"]
+
+#: Largest MCAP file read directly (bytes): its bytes and its decompressed messages are held while it is read
+#: (about 4 times its size with zstd).
+MAX_DIRECT_BYTES = 32 * 2**20
 
 _MAGIC = b"\x89MCAP0\r\n"
 _FOOTER = 37                      # opcode, length, summary start, summary offset start, CRC; then the magic
@@ -90,7 +98,8 @@ class McapBag:
 
 def open_mcap_bag(path: str | Path, metadata: Mapping[str, Any]) -> McapBag | None:
     """The bag ``path`` to read with :class:`McapBag`, from its parsed ``metadata.yaml`` (``metadata``); None when
-    it is not of the layout above (the caller then opens it with rosbags)."""
+    it is not of the layout above or its MCAP file is over :data:`MAX_DIRECT_BYTES` (the caller then opens it with
+    rosbags)."""
     try:
         info = metadata["rosbag2_bagfile_information"]
         files = info["relative_file_paths"]
@@ -105,7 +114,7 @@ def open_mcap_bag(path: str | Path, metadata: Mapping[str, Any]) -> McapBag | No
     except (KeyError, TypeError, AttributeError):
         return None
     file = Path(path) / PurePath(files[0]).name
-    return McapBag(file, connections) if file.is_file() else None
+    return McapBag(file, connections) if file.is_file() and file.stat().st_size <= MAX_DIRECT_BYTES else None
 
 
 def _data_section(data: memoryview, path: Path) -> tuple[int, int]:
