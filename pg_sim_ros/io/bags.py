@@ -31,10 +31,9 @@ import json
 import math
 import os
 import re
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import ExitStack, contextmanager
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cache, partial
+from functools import partial
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -43,10 +42,9 @@ import numpy as np
 import yaml
 from numpy.typing import ArrayLike, NDArray
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
-from rosbags.rosbag2 import CompressionFormat, CompressionMode, Reader, ReaderError, StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
-from rosbags.typesys.store import Typestore
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 
+from .bag_open import open_bag
 from .cdr import JOINT_STATE, MSGTYPE, array_message_cdr, array_message_parts, joint_state_cdr, writer_typestore
 from .cdr import LABELS as _LABELS
 from .mcap_records import write_mcap_message, writes_in_parts
@@ -55,7 +53,8 @@ from .contract import (CONTRACT_VERSION, LEGACY_CONTRACT, StreamInfo, StreamLayo
 from .writer_lock import WriterLock
 
 __all__ = ["ArrayStreamBagWriter", "JointStates", "StreamData", "StreamSpec", "array_message_cdr", "describe_segment",
-           "joint_state_cdr", "read_array_streams", "read_custom_data", "read_joint_states", "segment_specs"]
+           "joint_state_cdr", "read_array_streams", "read_bag_streams", "read_custom_data", "read_joint_states",
+           "segment_specs"]
 
 STREAMS_KEY = "pg_sim_ros.streams"
 #: zstd level of the MCAP chunks :class:`ArrayStreamBagWriter` writes (rosbags' own is zstd's default, 3). On a
@@ -70,12 +69,6 @@ _RELIABLE = Qos(QosHistory.KEEP_LAST, 10, QosReliability.RELIABLE, QosDurability
 #: PyYAML's safe loader, its C (LibYAML) version where built: the same documents 15 times faster (a bag's
 #: ``metadata.yaml`` with its custom data: 3 ms against 42 ms).
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
-
-@cache
-def _reader_typestore() -> Typestore:
-    """rosbags' ROS 2 Jazzy typestore (every common_interfaces type), for reading any bag."""
-    return get_typestore(Stores.ROS2_JAZZY)
 
 
 @dataclass(frozen=True)
@@ -406,38 +399,6 @@ class ArrayStreamBagWriter:
         self.close()  # also on an exception, so that the messages written so far stay readable
 
 
-class _KnownTypesReader:
-    """rosbags' rosbag2 ``Reader`` with the messages deserialized by the writers' typestore (the interface of
-    ``AnyReader`` that the readers below use: ``connections``, ``messages``, ``deserialize``)."""
-
-    def __init__(self, reader: Any) -> None:
-        self.connections = reader.connections
-        self.messages = reader.messages
-        self.deserialize = writer_typestore().deserialize_cdr
-
-
-@contextmanager
-def _open_bag(path: str | os.PathLike[str]) -> Iterator[Any]:
-    """An open reader of a rosbag2 directory. A bag whose array and joint state connections carry the Jazzy type
-    hashes of :data:`_WRITER_TYPES` (every bag of this package) is read with rosbags' rosbag2 ``Reader`` and the
-    writers' typestore; any other with ``AnyReader``, which builds a typestore from the bag's own definitions and
-    checks their hashes at every open (about 25 ms: half the time of reading a 2-s recording)."""
-    store = writer_typestore()
-    with ExitStack() as stack:
-        try:
-            reader = stack.enter_context(Reader(Path(path)))
-        except (ReaderError, OSError):   # no rosbag2 directory: AnyReader tries the other formats or says why
-            reader = None
-        if reader is not None and all(c.digest == store.hash_rihs01(c.msgtype) for c in reader.connections
-                                      if c.msgtype in (MSGTYPE, JOINT_STATE)):
-            yield _KnownTypesReader(reader)
-            return
-    from rosbags.highlevel import AnyReader   # with the readers of every format: loaded when needed only
-
-    with AnyReader([Path(path)], default_typestore=_reader_typestore()) as any_reader:
-        yield any_reader
-
-
 @dataclass(frozen=True)
 class JointStates:
     """``sensor_msgs/msg/JointState`` messages of one topic: names and (messages, joints) arrays."""
@@ -451,25 +412,10 @@ class JointStates:
 
 def read_joint_states(path: str | os.PathLike[str], topic: str) -> JointStates:
     """Read the JointState messages of ``topic`` (all with the same joint names) from a rosbag2 directory."""
-    stamps: list[int] = []
-    rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
-    names: tuple[str, ...] = ()
-    with _open_bag(path) as reader:
-        connections = [c for c in reader.connections if c.topic == topic and c.msgtype == JOINT_STATE]
-        if not connections:
-            raise ValueError(f"{path}: no {JOINT_STATE} topic {topic!r}")
-        for index, (connection, stamp, raw) in enumerate(reader.messages(connections=connections)):
-            message = reader.deserialize(raw, connection.msgtype)
-            if index == 0:
-                names = tuple(message.name)
-            elif tuple(message.name) != names:
-                raise ValueError(f"{topic} message {index}: joint names {list(message.name)} differ from {names}")
-            stamps.append(stamp)
-            for field in rows:
-                rows[field].append(np.asarray(getattr(message, field), dtype=float))
-    empty = np.zeros((0, len(names)))
-    return JointStates(stamps_ns=np.array(stamps, dtype=np.int64), names=names,
-                       **{f: np.vstack(v) if v else empty for f, v in rows.items()})
+    joints = read_bag_streams(path, (), [topic])[1]
+    if topic not in joints:
+        raise ValueError(f"{path}: no {JOINT_STATE} topic {topic!r}")
+    return joints[topic]
 
 
 def read_custom_data(path: str | os.PathLike[str]) -> dict[str, str]:
@@ -483,8 +429,17 @@ def read_custom_data(path: str | os.PathLike[str]) -> dict[str, str]:
     FileNotFoundError
         If ``path/metadata.yaml`` does not exist.
     """
-    info = yaml.load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"), Loader=_SAFE_LOADER)  # noqa: S506
-    return {str(k): str(v) for k, v in (info["rosbag2_bagfile_information"].get("custom_data") or {}).items()}
+    return _custom_data(_metadata(path))
+
+
+def _metadata(path: str | os.PathLike[str]) -> Any:
+    """The parsed ``metadata.yaml`` of a rosbag2 directory (:data:`_SAFE_LOADER`)."""
+    return yaml.load((Path(path) / "metadata.yaml").read_text(encoding="utf-8"), Loader=_SAFE_LOADER)  # noqa: S506
+
+
+def _custom_data(metadata: Any) -> dict[str, str]:
+    """The ``custom_data`` of a parsed ``metadata.yaml``."""
+    return {str(k): str(v) for k, v in (metadata["rosbag2_bagfile_information"].get("custom_data") or {}).items()}
 
 
 def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | None = None) -> dict[str, StreamData]:
@@ -511,8 +466,35 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         A requested topic is missing or of another type; a message's layout is not the samples/channels layout
         above (labels, sizes, strides, data length, column count); the counts in ``pg_sim_ros.streams`` disagree.
     """
-    described = json.loads(read_custom_data(path).get(STREAMS_KEY, "{}"))
-    with _open_bag(path) as reader:
+    return read_bag_streams(path, topics)[0]
+
+
+def read_bag_streams(path: str | os.PathLike[str], topics: Sequence[str] | None = None,
+                     joint_topics: Sequence[str] = ()) -> tuple[dict[str, StreamData], dict[str, JointStates]]:
+    """Read array streams and ``sensor_msgs/msg/JointState`` topics of a rosbag2 directory in one pass: the bag
+    opened once and each chunk decompressed once (a sweep case's accelerations and shaft stream), with the
+    results of :func:`read_array_streams` (``topics``: its argument) and :func:`read_joint_states`.
+
+    Returns
+    -------
+    (dict of str to StreamData, dict of str to JointStates)
+        The array streams by topic, and the JointState topics of ``joint_topics`` the bag has, by topic (a topic
+        it lacks, or has with another type, is left out; :func:`read_joint_states` refuses it).
+
+    Raises
+    ------
+    ValueError
+        As :func:`read_array_streams`; a JointState message whose joint names differ from its topic's first.
+    """
+    arrays = topics is None or bool(topics) or not joint_topics   # the description: for array streams only
+    try:
+        metadata = _metadata(path)
+    except (OSError, yaml.YAMLError):
+        if arrays:
+            raise
+        metadata = {}   # rosbags says what is wrong with the bag
+    described = json.loads(_custom_data(metadata).get(STREAMS_KEY, "{}")) if arrays else {}
+    with open_bag(path, metadata) as reader:
         types = {c.topic: c.msgtype for c in reader.connections}
         if topics is not None:
             wanted = list(topics)
@@ -527,9 +509,15 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
         stamps: dict[str, list[int]] = {topic: [] for topic in wanted}
         blocks: dict[str, list[NDArray[np.float64]]] = {topic: [] for topic in wanted}
         cols = {topic: len(described[topic]["columns"]) for topic in wanted if topic in described}
-        connections = [c for c in reader.connections if c.topic in stamps]
+        joints = {c.topic: _JointRows() for c in reader.connections
+                  if c.topic in joint_topics and c.msgtype == JOINT_STATE}
+        connections = [c for c in reader.connections if c.topic in stamps
+                       or c.topic in joints and c.msgtype == JOINT_STATE]
         for connection, stamp, raw in reader.messages(connections=connections) if connections else ():
             topic = connection.topic
+            if connection.msgtype == JOINT_STATE and topic in joints:
+                joints[topic].add(stamp, reader.deserialize(raw, JOINT_STATE), topic)
+                continue
             message = reader.deserialize(raw, MSGTYPE)
             blocks[topic].append(_block(topic, len(stamps[topic]), message, cols.get(topic, -1)))
             cols[topic] = blocks[topic][-1].shape[1]
@@ -549,7 +537,31 @@ def read_array_streams(path: str | os.PathLike[str], topics: Sequence[str] | Non
             spec = StreamSpec(topic, tuple(f"col{i}" for i in range(data.shape[1])), ("",) * data.shape[1],
                               1.0 / step if step > 0 else math.nan)
         result[topic] = StreamData(spec, np.asarray(stamps[topic], dtype=np.int64), data)
-    return result
+    return result, {topic: rows.states() for topic, rows in joints.items()}
+
+
+class _JointRows:
+    """The JointState messages of one topic as they are read (:meth:`states`: the arrays)."""
+
+    def __init__(self) -> None:
+        self.stamps: list[int] = []
+        self.rows: dict[str, list[Any]] = {"position": [], "velocity": [], "effort": []}
+        self.names: tuple[str, ...] = ()
+
+    def add(self, stamp: int, message: Any, topic: str) -> None:
+        index = len(self.stamps)
+        if index == 0:
+            self.names = tuple(message.name)
+        elif tuple(message.name) != self.names:
+            raise ValueError(f"{topic} message {index}: joint names {list(message.name)} differ from {self.names}")
+        self.stamps.append(stamp)
+        for field, rows in self.rows.items():
+            rows.append(np.asarray(getattr(message, field), dtype=float))
+
+    def states(self) -> JointStates:
+        empty = np.zeros((0, len(self.names)))
+        return JointStates(stamps_ns=np.array(self.stamps, dtype=np.int64), names=self.names,
+                           **{f: np.vstack(v) if v else empty for f, v in self.rows.items()})
 
 
 def _block(topic: str, index: int, message: Any, cols: int) -> NDArray[np.float64]:
