@@ -21,7 +21,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-threadpoolctl</exec_depend>
-  <!-- rosbags and mcap have no rosdep key: pip install rosbags mcap (setup.py's install_requires) -->
+  <!-- rosbags, mcap and backports.zstd have no rosdep key: pip install them (setup.py's install_requires) -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -21,7 +21,8 @@ setup(
     # every third-party import outside the ROS 2 packages (rclpy, std_msgs, sensor_msgs, diagnostic_msgs,
     # rcl_interfaces: package.xml's exec_depend on a ROS install, the "ros" extra or requirements.txt otherwise)
     install_requires=["numpy>=1.26", "scipy>=1.11", "pyyaml>=6", "matplotlib>=3.8", "numba>=0.59",
-                      "rosbags>=0.10", "ruamel.yaml.clib>=0.2", "mcap>=1.6", "threadpoolctl>=3.1"],
+                      "rosbags>=0.10", "ruamel.yaml.clib>=0.2", "mcap>=1.6", "threadpoolctl>=3.1",
+                      "backports.zstd>=1.0; python_version < '3.14'"],   # compression.zstd before Python 3.14
     extras_require={
         "distributed": ["dask[distributed]>=2024.1", "distributed>=2024.1"],   # pgsim sweep --scheduler
         "tdms": ["npTDMS>=1.7"],                        # pgsim import of .tdms files

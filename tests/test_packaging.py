@@ -55,6 +55,10 @@ def _name(requirement: str) -> str:
     return re.sub(r"[-_.]+", "-", re.match(r"[A-Za-z0-9_.\-]+", requirement).group()).lower()
 
 
+#: Standard-library packages of later Python versions, imported where present (``compression.zstd``: 3.14).
+NEWER_STDLIB = frozenset({"compression"})
+
+
 def _imports(paths: list[Path]) -> dict[str, bool]:
     """The top-level modules imported by the files ``paths``: ``{module: imported at a module's top level}``
     (False when only inside functions, i.e. lazily, where an optional extra may provide it)."""
@@ -74,7 +78,8 @@ def _imports(paths: list[Path]) -> dict[str, bool]:
                 module = name.split(".")[0]
                 found[module] = found.get(module, False) or id(node) in top
     return {module: eager for module, eager in found.items()
-            if module not in sys.stdlib_module_names and module not in OUR_PACKAGES and module != "__future__"}
+            if module not in sys.stdlib_module_names | NEWER_STDLIB and module not in OUR_PACKAGES
+            and module != "__future__"}
 
 
 def _code_files() -> list[Path]:
