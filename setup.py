@@ -36,7 +36,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "pgsim = pg_sim_ros.apps.cli:main",
+            "pgsim = pg_sim_ros.apps.cli:console_main",
             "simulator = pg_sim_ros.nodes.simulator:main",
             "pg-sim-node = pg_sim_ros.nodes.simulator:main",
             "analyzer = pg_sim_ros.nodes.analyzer:main",

@@ -32,8 +32,9 @@ from . import commands
 from .limits import (MAX_BATCH, MAX_DURATION_S, MAX_PAPER_DURATION_S, SPEED_SOURCES, band_type, count_type,
                      envelope_band_type, level_pair_type, max_workers, rate_type, seconds_type, start_time_type,
                      teeth_pair_type, threshold_type)
+from .process_exit import exit_now
 
-__all__ = ["main"]
+__all__ = ["console_main", "main"]
 
 _EPILOG_INFO = """examples:
   pgsim info --preset paper              resolved configuration and derived quantities
@@ -367,5 +368,11 @@ def _sigterm_as_interrupt() -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous)
 
 
+def console_main() -> NoReturn:
+    """The ``pgsim`` console script: :func:`main`, then :func:`~.process_exit.exit_now` with its exit code (the
+    interpreter's teardown skipped once the command is done)."""
+    exit_now(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console_main()

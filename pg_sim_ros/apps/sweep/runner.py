@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ...errors import PgSimError
+from ..process_exit import exit_now_at_exit
 from .case import (CASES_DIR, PARTIAL_DIR, CaseTask, Format, content_hash, failed_row, output_name, prepare_worker,
                    run_case, tables_key)
 from .spec import SweepSpec, json_ready
@@ -289,7 +290,7 @@ def _local_results(tasks: Sequence[CaseTask], workers: int,
     running: dict[Future[dict[str, Any]], tuple[int, CaseTask]] = {}
     with ExitStack() as stack:
         pools = [stack.enter_context(ProcessPoolExecutor(max_workers=1, mp_context=context,
-                                                         initializer=_die_with_parent)) for _ in range(workers)]
+                                                         initializer=_start_worker)) for _ in range(workers)]
         for pool in pools:   # a failure shows with the worker's first case (BrokenProcessPool, or its error)
             pool.submit(prepare_worker)
         dispatch = _Dispatch(tasks, workers)
@@ -397,9 +398,12 @@ def _row(future: Any, task: CaseTask) -> dict[str, Any]:
         return failed_row(task, f"worker failed: {type(exc).__name__}: {exc}")
 
 
-def _die_with_parent() -> None:
+def _start_worker() -> None:
     """Local worker initializer: on Linux, die (SIGKILL) when the sweep process dies, so that no orphan writes
-    into the folder after a SIGKILL of the sweep."""
+    into the folder after a SIGKILL of the sweep; and exit without the interpreter's teardown once the pool is done
+    with the worker (:func:`~pg_sim_ros.apps.process_exit.exit_now_at_exit`: the pool waits for that exit, about
+    0.25 s each with the kernels loaded)."""
+    exit_now_at_exit()
     if sys.platform.startswith("linux"):
         import ctypes
 
