@@ -26,6 +26,9 @@ the warm-up writes it), as in an installed package.
      end to end; ``steps`` the same with ``examples/profile_steps.yaml`` (speed steps, load steps and a torque
      ramp in 0.25-s steps, 4.5 s) and ``speed trace`` with ``--speed-trace examples/speed_trace.csv`` (a measured
      trace with its torque, 3 s): recorded s per CPU s.
+  5. ``pgsim 4 s``: the whole ``pgsim`` process of the 4-s run of ``simulate 800``
+     (``python -m pg_sim_ros.apps.cli simulate ...``): recorded s per wall s from its start to its exit, imports,
+     kernel loading and the interpreter's exit included (the one row in wall time: what a user waits for).
 
 The last line printed is the claim, with the ratios current / baseline. Run with the venv python:
 
@@ -43,6 +46,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,6 +62,7 @@ MEASUREMENTS = {
     "run-up": ("simulate", ["--profile", str(ROOT / "examples" / "profile_runup.yaml")]),
     "steps": ("simulate", ["--profile", str(ROOT / "examples" / "profile_steps.yaml")]),
     "speed trace": ("simulate", ["--speed-trace", str(ROOT / "examples" / "speed_trace.csv")]),
+    "pgsim 4 s": ("process", ["--set", "operating.sun_speed_rpm=800"]),
 }
 
 #: Recorded seconds of the measurements that follow a profile or speed trace (their own durations).
@@ -95,11 +100,22 @@ else:
 
 def measure(tree: Path, name: str, duration: float = SHORT_S) -> float:
     """One child process with the code of ``tree``: the real-time factor of a ``solver`` measurement, the CPU
-    seconds of a ``simulate`` one (``duration`` recorded seconds; a profile's own duration)."""
+    seconds of a ``simulate`` one (``duration`` recorded seconds; a profile's own duration), the wall seconds of a
+    ``process`` one."""
     env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1",
                OPENBLAS_NUM_THREADS="1", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", MPLBACKEND="Agg")
     env.pop("PYTHONDONTWRITEBYTECODE", None)   # modules from bytecode, as installed (the warm-up writes it)
     kind, arg = MEASUREMENTS[name]
+    if kind == "process":
+        with tempfile.TemporaryDirectory() as folder:
+            started = time.perf_counter()
+            done = subprocess.run([sys.executable, "-m", "pg_sim_ros.apps.cli", "simulate", "--preset", "paper",
+                                   "--settle", "0.5", "--duration", repr(duration), *arg, "--out", folder + "/bag",
+                                   "--json"], cwd=tree, env=env, capture_output=True, text=True, timeout=3600)
+            wall = time.perf_counter() - started
+        if done.returncode != 0:
+            raise RuntimeError(f"{name} in {tree}: exit {done.returncode}\n{done.stderr[-2000:]}")
+        return wall
     done = subprocess.run([sys.executable, "-c", _CHILD, json.dumps([kind, arg, duration])], cwd=tree, env=env,
                           capture_output=True, text=True, timeout=3600)
     if done.returncode != 0:
@@ -115,6 +131,8 @@ def _rates(name: str, times: dict[float, float]) -> tuple[float, float | None]:
     if kind == "solver":
         return times[0.0], times[0.0]
     short = times[SHORT_S]
+    if kind == "process":
+        return SHORT_S / short, None
     if name in PROFILE_S:
         return PROFILE_S[name] / short, None   # the profile's own duration recorded
     (long_s, long_cpu), = ((d, t) for d, t in times.items() if d != SHORT_S)
@@ -145,13 +163,14 @@ def main() -> int:
             for tree in (baseline, ROOT):   # each version's kernels compiled, maps (and TVMS pieces) cached first
                 measure(tree, "RK4 only")
                 for name in names:
-                    if MEASUREMENTS[name][0] == "simulate" and name not in PROFILE_S:
+                    if MEASUREMENTS[name][0] in ("simulate", "process") and name not in PROFILE_S:
                         measure(tree, name, 0.1)
             print(f"{'':16s} {'baseline':>17s}   {'current':>17s}   current / baseline\n"
                   f"{'':16s} {'4 s':>8s} {'per s':>8s}   {'4 s':>8s} {'per s':>8s}   {'4 s':>6s} {'per s':>6s}")
             for name in names:
                 kind, arg = MEASUREMENTS[name]
-                durations = [0.0] if kind == "solver" else [SHORT_S] if name in PROFILE_S else [SHORT_S, args.long]
+                durations = [0.0] if kind == "solver" else [SHORT_S] if name in PROFILE_S or kind == "process" \
+                    else [SHORT_S, args.long]
                 best: dict[str, dict[float, float]] = {"baseline": {}, "current": {}}
                 for _ in range(args.repeats):
                     for label, tree in (("baseline", baseline), ("current", ROOT)):
