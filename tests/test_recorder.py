@@ -341,13 +341,16 @@ class Diagnostics:
         self.executor.add_node(self.node)
         self.names = {"simulator": f"pg_sim: /{namespace}/pg_sim", "recorder": f"pg_recorder: /{namespace}/pg_recorder"}
         self.reports: dict[str, list[tuple[dict[str, str], int]]] = {"simulator": [], "recorder": []}
+        #: When set, only the recorder reports of this output are kept (:func:`_record`).
+        self.recorder_output: str | None = None
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
 
     def _on_diagnostics(self, msg: object) -> None:
         for status in msg.status:  # type: ignore[attr-defined]
+            values = {kv.key: kv.value for kv in status.values}
             for who, name in self.names.items():
-                if status.name == name:
-                    self.reports[who].append(({kv.key: kv.value for kv in status.values}, status.level[0]))
+                if status.name == name and (who != "recorder" or self.recorder_output in (None, values.get("output"))):
+                    self.reports[who].append((values, status.level[0]))
 
     def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
         return spin_until(self.executor, condition, timeout)
@@ -375,7 +378,10 @@ def simulator() -> Iterator[tuple[str, Diagnostics]]:
 
 
 def _record(namespace: str, output: Path, listener: Diagnostics) -> subprocess.Popen[str]:
-    listener.reports["recorder"].clear()  # the reports of an earlier recorder of the same name
+    # an earlier recorder of the same name may still have reports in flight (its last one, with its counts, can
+    # arrive after it stopped): only this recorder's, by its output, from here on
+    listener.recorder_output = str(output)
+    listener.reports["recorder"].clear()
     base = f"/{namespace}/pg_sim"
     return start_node("recorder", namespace, f"topics:=[{base}/accel,{base}/shafts,/diagnostics]",
                   f"output:={output}", f"simulator_node:={base}")
