@@ -1,9 +1,9 @@
 """Ending a ``pgsim`` process without the interpreter's final teardown.
 
 Once numba's compiled kernels are loaded, CPython's finalisation frees every module, object and LLVM code object
-one by one. That takes about 0.25 s (measured 2026-12-17, 2 cores): a sixth of a 4-s ``pgsim simulate`` run end to
-end, and half a second at the end of a sweep, whose pool waits for each worker process to exit. A process with
-nothing left to do but free its memory can skip it.
+one by one. That takes about 0.25 s (measured 2026-12-17, 2 cores): an eighth of the whole process of a 4-s ``pgsim
+simulate`` run, and half a second at the end of a sweep, whose pool waits for each worker process to exit. A process
+with nothing left to do but free its memory can skip it.
 
 :func:`exit_now` runs what a normal exit runs before the finalisation:
 
